@@ -11,7 +11,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    install_requires=['numpy', 'PyYAML'],
+    install_requires=['numpy', 'numba', 'PyYAML'],
     zip_safe=True,
     maintainer='velkin developers',
     maintainer_email='velkin@example.com',
