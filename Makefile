@@ -5,6 +5,8 @@ PYTHON := $(VENV)/bin/python
 PACKAGES := velkin_core velkin_msgs_adapters velkin_nodes
 # Re-run the install when the pins or any package's metadata change.
 SETUP_STAMP := $(VENV)/.velkin-setup-stamp
+# Compile and cache the core's kernels again whenever its sources change.
+KERNELS_STAMP := $(VENV)/.velkin-kernels-stamp
 SETUP_INPUTS := requirements.txt \
 	$(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/setup.cfg src/$(p)/package.xml)
 
@@ -15,7 +17,7 @@ export ROS_DOMAIN_ID ?= 42
 
 .PHONY: setup test demo bench clean
 
-setup: $(SETUP_STAMP)
+setup: $(KERNELS_STAMP)
 
 # Editable installs as PEP 660 wheels put the console scripts in .venv/bin. Without
 # --use-pep517 pip would run `setup.py develop`, which obeys setup.cfg's ROS-layout
@@ -25,6 +27,10 @@ $(SETUP_STAMP): $(SETUP_INPUTS)
 	test -x $(PYTHON) || python3 -m venv $(VENV)
 	$(PYTHON) -m pip install -r requirements.txt
 	$(PYTHON) -m pip install --use-pep517 --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
+	touch $@
+
+$(KERNELS_STAMP): $(SETUP_STAMP) $(wildcard src/velkin_core/velkin_core/*.py)
+	$(PYTHON) -m velkin_core.warmup
 	touch $@
 
 test: setup

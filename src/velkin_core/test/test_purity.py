@@ -1,4 +1,5 @@
-"""velkin_core is a pure library: numpy (and PyYAML for DH files) only, no ROS anywhere in it."""
+"""velkin_core is a pure library: numpy, numba (its compiled kernels) and PyYAML (DH files) only, no ROS
+anywhere in it; Pinocchio, the test and benchmark oracle, is imported by none of the three packages."""
 
 import ast
 import pathlib
@@ -6,9 +7,11 @@ import subprocess
 import sys
 
 import velkin_core
+import velkin_msgs_adapters
+import velkin_nodes
 
 PACKAGE = pathlib.Path(velkin_core.__file__).parent
-ALLOWED = {"numpy", "yaml", "math", "dataclasses", "os", "xml", "concurrent", "functools", "itertools", "collections", "typing"}
+ALLOWED = {"numpy", "numba", "yaml", "math", "dataclasses", "os", "xml", "concurrent", "functools", "itertools", "collections", "typing"}
 
 
 def imported_roots(path):
@@ -20,7 +23,7 @@ def imported_roots(path):
             yield node.module.split(".")[0]
 
 
-def test_every_module_imports_only_numpy_yaml_and_the_standard_library():
+def test_every_module_imports_only_numpy_numba_yaml_and_the_standard_library():
     offenders = {
         f"{p.relative_to(PACKAGE)}: {root}"
         for p in PACKAGE.rglob("*.py")
@@ -38,3 +41,11 @@ def test_importing_velkin_core_loads_no_ros_and_no_plotting():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_no_package_imports_the_pinocchio_oracle():
+    packages = [pathlib.Path(m.__file__).parent for m in (velkin_core, velkin_msgs_adapters, velkin_nodes)]
+    offenders = {
+        str(p) for package in packages for p in package.rglob("*.py") if {"pinocchio", "pin"} & set(imported_roots(p))
+    }
+    assert not offenders, offenders

@@ -70,6 +70,7 @@ def assert_same(a, b, path="summary"):
 
 def test_near_singular_interval_and_minimum_match_an_independent_svd():
     t, q = wrist_crossing()
+    q[:, 4] += 1e-4  # off the midpoint: the two samples nearest q5 = 0 would tie exactly, and argmin pick either
     d = analyse(t, q, chunks=5, sigma_threshold=0.05).to_dict()
     s = np.array([np.linalg.svd(jacobian(UR5E, qi), compute_uv=False) for qi in q])
     below = np.flatnonzero(s[:, -1] < 0.05)

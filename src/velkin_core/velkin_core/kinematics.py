@@ -8,14 +8,22 @@ Jacobian rows are [vx vy vz wx wy wz]. Frames (README, "Jacobian frames"):
 
 Column i of the base-frame Jacobian (Spong eqs. 4.53, 4.58): revolute [z_i x (p - o_i); z_i],
 prismatic [z_i; 0], with z_i the joint axis and o_i a point on it, both in the base frame.
+
+The arithmetic is compiled (velkin_core.chain); this module checks arguments and owns buffers.
+``KinematicsWorkspace`` is the allocation-free form for hot loops (Pinocchio's Data): it binds one
+reference frame and returns its own buffers.
 """
 
 import numpy as np
 
+from . import chain
 from .errors import VelkinError
+from .jit import any_layout, specialization
 
 FRAMES = ("base", "tool", "space")
+_FRAME_CODES = {"base": chain.BASE, "tool": chain.TOOL, "space": chain.SPACE}
 _NEXT = np.array([1, 2, 0])
+_FLOAT = np.dtype(np.float64)
 
 
 def cross(a, b, axis=-1):
@@ -27,64 +35,29 @@ def cross(a, b, axis=-1):
     return u.take(_NEXT, axis=axis)
 
 
-def _chain_single(robot, q):
-    """Poses of links 1..n (n, 4, 4), joint axes (n, 3) and points on them (n, 3), base frame, for one q.
+def frame_code(frame):
+    """The chain kernels' code of a Jacobian frame name (FRAMES); anything else raises VelkinError."""
+    try:
+        return _FRAME_CODES[frame]
+    except (KeyError, TypeError):
+        raise VelkinError(f"frame: {frame!r} is not one of {list(FRAMES)}") from None
 
-    The local transforms of all joints in one product (model.Robot._precompute), then the chain
-    T_0i = T_0,i-1 T_i-1,i (Spong eq. 3.13), one 4x4 product per joint.
+
+def reference_target(robot, link=None, point=None):
+    """(link index, target 4x4) of a reference frame: the named frame ``link`` (default: the tip), moved to ``point``.
+
+    point: coordinates in that frame (Spong sec. 4.7, "velocity of an arbitrary point"); the frame's
+    axes are kept, so the target is offset @ Trans(point).
     """
-    x = np.empty((robot.n, 3))
-    np.sin(q, out=x[:, 0])
-    np.cos(q, out=x[:, 1])
-    x[:, 2] = q
-    local = np.matmul(robot.local_coeffs, x[:, :, None]).reshape(robot.n, 4, 4)
-    local += robot.local0
-    T = local[0]
-    poses = [T]
-    for L in local[1:]:
-        T = T.dot(L)
-        poses.append(T)
-    P = np.array(poses)
-    ap = np.matmul(P, robot.axis_point)
-    return P, ap[:, :3, 0], ap[:, :3, 1]
-
-
-def _chain_batch(robot, q):
-    """Moved joint frames of a batch, in component planes: (n, 3, 4, N), F[i, r, c] = T_0,joint i[r, c].
-
-    Each joint about z (model.Robot._precompute): F_i = F_{i-1} ``batch_steps[i]``, then the
-    elementary motion Rz(q) (columns 0, 1 rotate) or Tz(q) (column 3 moves along column 2). Each step
-    is one BLAS product and a few elementwise operations over contiguous arrays of length N; no
-    Python loop over configurations. Column 2 is the joint axis, column 3 a point on it (base frame).
-    """
-    qT = np.ascontiguousarray(q.T)
-    c, s = np.cos(qT), np.sin(qT)
-    N = q.shape[0]
-    F = np.empty((robot.n, 3, 4, N))
-    steps = robot.batch_steps.transpose(0, 2, 1)
-    F[0] = robot.batch_steps[0, :3, :, None]
-    for i in range(robot.n):
-        if i:
-            np.matmul(steps[i], F[i - 1], out=F[i])
-        Fi = F[i]
-        if robot.is_revolute[i]:
-            x, y = Fi[:, 0], Fi[:, 1]
-            x_new = x * c[i] + y * s[i]
-            y *= c[i]
-            y -= x * s[i]
-            x[...] = x_new
-        else:
-            Fi[:, 3] += qT[i] * Fi[:, 2]
-    return F
-
-
-def _frame_pose_batch(robot, F, k, offset):
-    """T_0,frame (N, 4, 4) for a frame fixed to link k: moved joint frame k, then B'_k and the offset."""
-    N = F.shape[-1]
-    if k == 0:
-        return np.broadcast_to(offset, (N, 4, 4)).copy()
-    planes = np.matmul((robot.batch_offsets[k - 1] @ offset).T, F[k - 1])  # (3, 4, N)
-    return _homogeneous(planes.transpose(2, 0, 1))
+    k, offset = robot.frame(robot.tip if link is None else link)
+    if point is None:
+        return k, np.ascontiguousarray(offset, dtype=float)
+    point = np.asarray(point, dtype=float)
+    if point.shape != (3,) or not np.all(np.isfinite(point)):
+        raise VelkinError(f"point: expected a finite 3-vector, got {point!r}")
+    target = np.array(offset, dtype=float)
+    target[:3, 3] += offset[:3, :3] @ point
+    return k, target
 
 
 def _homogeneous(P3):
@@ -95,36 +68,85 @@ def _homogeneous(P3):
     return T
 
 
+def _checked(robot, q):
+    """q as a C-contiguous float array (n,) or (N, n), checked by Robot.check_q."""
+    return np.ascontiguousarray(robot.check_q(q))
+
+
+class KinematicsWorkspace:
+    """Buffers and the bound reference frame for one configuration at a time (Pinocchio's Data).
+
+    ``jacobian(q)`` and ``pose(q)`` return the workspace's own arrays (overwritten by the next call):
+    the hot path allocates nothing. link, point, frame: as in ``jacobian``.
+    """
+
+    def __init__(self, robot, frame="base", link=None, point=None):
+        self.robot = robot
+        self.frame = frame
+        code = frame_code(frame)
+        self.link, target = reference_target(robot, link, point)
+        n = robot.n
+        self._poses = np.zeros((n + 1, 3, 4))
+        self.J = np.zeros((6, n))
+        self.T = np.eye(4)
+        q_type = any_layout(np.zeros(n))
+        self._target = target
+        self._jacobian = specialization(chain.jacobian_into, robot.chain, q_type, self.link, target, code, self._poses, self.J)
+        self._pose = specialization(chain.reference_pose_kernel, robot.chain, q_type, self.link, target, self._poses)
+        self._code = code
+
+    def _q(self, q):
+        """q itself when the compiled kernels take it as it is (a 1-D float array; they check length and values), else converted."""
+        if type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1:
+            return q
+        q = self.robot.check_q(q)
+        if q.ndim != 1:
+            raise VelkinError(f"q: expected one configuration of {self.robot.n} values, got shape {q.shape}")
+        return q
+
+    def jacobian(self, q):
+        """J (6, n) of the bound frame at q (n,); non-finite q raises VelkinError."""
+        q = self._q(q)
+        if not self._jacobian(self.robot.chain, q, self.link, self._target, self._code, self._poses, self.J):
+            self.robot.check_q(q)
+        return self.J
+
+    def pose(self, q=None):
+        """T_0,ref (4, 4) of the reference point at q, or as left by the last ``jacobian`` call when q is None."""
+        if q is not None:
+            q = self._q(q)
+            if not self._pose(self.robot.chain, q, self.link, self._target, self._poses):
+                self.robot.check_q(q)
+        self.T[:3] = self._poses[self.robot.n]
+        return self.T
+
+
 def link_poses(robot, q):
     """Poses of the base (identity) and every link frame 1..n in the base frame: (n+1, 4, 4) or (N, n+1, 4, 4)."""
-    q = robot.check_q(q)
+    q = _checked(robot, q)
+    P = np.zeros(q.shape[:-1] + (robot.n + 1, 4, 4))
+    P[..., :, 3, 3] = 1.0
+    P[..., 0, :3, :3] = np.eye(3)
+    links = np.empty(q.shape[:-1] + (robot.n, 3, 4))
     if q.ndim == 1:
-        return np.concatenate([np.eye(4)[None], _chain_single(robot, q)[0]])
-    F = _chain_batch(robot, q)
-    eye = np.eye(4)
-    return np.stack([_frame_pose_batch(robot, F, k, eye) for k in range(robot.n + 1)], axis=1)
+        chain.link_poses_kernel(robot.chain, q, links)
+    else:
+        chain.link_poses_batch(robot.chain, q, links)
+    P[..., 1:, :3, :] = links
+    return P
 
 
 def fk(robot, q, frame=None):
     """Pose of a named frame (default: the tip/tool) in the base frame: (4, 4) or (N, 4, 4)."""
-    q = robot.check_q(q)
-    k, offset = robot.frame(robot.tip if frame is None else frame)
+    q = _checked(robot, q)
+    k, target = reference_target(robot, frame)
     if q.ndim == 1:
-        return (_chain_single(robot, q)[0][k - 1] if k else np.eye(4)) @ offset
-    return _frame_pose_batch(robot, _chain_batch(robot, q), k, offset)
-
-
-def _assemble(robot, axes, points, ref, k):
-    """Jacobian columns from joint axes and points, (n, 3) or (n, 3, N), about the point ref, (3,) or (3, N).
-
-    Revolute [z x (ref - o); z], prismatic [z; 0] (Spong eqs. 4.53, 4.58); columns of joints that do
-    not move link k are zero. Returns (6, n) or (N, 6, n).
-    """
-    rev = robot.is_revolute.reshape((robot.n,) + (1,) * (axes.ndim - 1))
-    jv = np.where(rev, cross(axes, ref - points, axis=1), axes)
-    J = np.concatenate([jv, axes * rev], axis=1)  # (n, 6) or (n, 6, N)
-    J[k:] = 0.0
-    return J.T
+        poses = np.empty((robot.n + 1, 3, 4))
+        chain.reference_pose_kernel(robot.chain, q, k, target, poses)
+        return _homogeneous(poses[robot.n])
+    T = np.empty((q.shape[0], 3, 4))
+    chain.reference_pose_batch(robot.chain, q, k, target, T)
+    return _homogeneous(T)
 
 
 def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
@@ -133,28 +155,22 @@ def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
     link: a named frame of the chain (default: the tip). point: the reference point in that frame's
     coordinates (default: its origin) -- Spong sec. 4.7, "velocity of an arbitrary point".
     frame: base | tool | space (module docstring); ``tool`` uses the axes of ``link``.
-    With ``with_pose`` also returns the link frame's pose (4, 4) / (N, 4, 4) in the base frame.
+    With ``with_pose`` also returns the link frame's pose (4, 4) / (N, 4, 4) in the base frame
+    (its origin, not the point).
     """
-    if frame not in FRAMES:
-        raise VelkinError(f"frame: {frame!r} is not one of {list(FRAMES)}")
-    q = robot.check_q(q)
-    k, offset = robot.frame(robot.tip if link is None else link)
+    code = frame_code(frame)
+    q = _checked(robot, q)
+    k, target = reference_target(robot, link, point)
     if q.ndim == 1:
-        P, axes, points = _chain_single(robot, q)
-        T = (P[k - 1] if k else np.eye(4)) @ offset
+        poses = np.empty((robot.n + 1, 3, 4))
+        J = np.empty((6, robot.n))
+        chain.jacobian_into(robot.chain, q, k, target, code, poses, J)
+        T = _homogeneous(poses[robot.n])
     else:
-        F = _chain_batch(robot, q)
-        axes, points = F[:, :, 2], F[:, :, 3]
-        T = _frame_pose_batch(robot, F, k, offset)
-    p = T[..., :3, 3]
-    if point is not None:
-        point = np.asarray(point, dtype=float)
-        if point.shape != (3,) or not np.all(np.isfinite(point)):
-            raise VelkinError(f"point: expected a finite 3-vector, got {point!r}")
-        p = p + T[..., :3, :3] @ point
-    ref = np.zeros_like(p.T) if frame == "space" else p.T  # base origin or the chosen point
-    J = _assemble(robot, axes, points, ref, k)
-    if frame == "tool":
-        RT = np.swapaxes(T[..., :3, :3], -1, -2)
-        J = np.concatenate([RT @ J[..., :3, :], RT @ J[..., 3:, :]], axis=-2)
+        J = np.empty((q.shape[0], 6, robot.n))
+        T = np.empty((q.shape[0], 3, 4))
+        chain.jacobian_batch(robot.chain, q, k, target, code, J, T)
+        T = _homogeneous(T)
+    if with_pose and point is not None:
+        T[..., :3, 3] -= T[..., :3, :3] @ np.asarray(point, dtype=float)  # the frame's origin, as documented
     return (J, T) if with_pose else J

@@ -23,10 +23,16 @@ import numpy as np
 
 from .checks import rigid_transform
 from .errors import VelkinError
-from .se3 import inv_transform, rotation_z_to, skew, transform
+from .se3 import inv_transform, skew
 
 REVOLUTE = "revolute"
 PRISMATIC = "prismatic"
+
+#: One joint of the packed chain (Robot._precompute): rigid transforms as their top three rows.
+CHAIN_DTYPE = np.dtype(
+    [("AB", "f8", (3, 4)), ("C1", "f8", (3, 4)), ("C2", "f8", (3, 4)), ("axis", "f8", 3), ("point", "f8", 3), ("revolute", "?")],
+    align=True,
+)
 
 
 @dataclass(frozen=True)
@@ -133,50 +139,33 @@ class Robot:
         self._precompute()
 
     def _precompute(self):
-        """Constants for the two evaluation strategies of kinematics.py.
+        """Pack the chain once for the compiled kernels (velkin_core.chain): ``chain`` (n records of
+        ``CHAIN_DTYPE``) and ``link_screws`` (n, 6).
 
-        One configuration: the local transform is linear in a few functions of q_i. Revolute
-        (Rodrigues, Lynch & Park eq. 3.51): exp([S]q) = I + sin q K + (1 - cos q) K^2 with K = [axis];
-        prismatic: exp([S]q) = I + q K, K putting the axis in the translation column. So
-        T_{i-1,i} = ``local0[i]`` + ``local_coeffs[i]`` . [sin q, cos q, q] (all joints in one
-        product). ``axis_point[i]`` (4 x 2) holds the joint axis and a point on it in link frame i, and
-        ``link_screws[i]`` the joint's unit screw [v; w] in link frame i (about its origin).
-
-        Batches: every joint rewritten about z, A exp([S]q) B = A' Rz(q) B' (or A' Tz(q) B') with
-        A' = A R_z->axis and B' = R_z->axis^T B; ``batch_steps[i]`` = B'_{i-1} A'_i (B'_0 = I) carries
-        the moved joint frame i-1 to joint frame i at q_i = 0, and ``batch_offsets[i]`` = B'_i carries
-        the moved joint frame i to link frame i.
+        The local transform is linear in two functions of q_i: T_{i-1,i} = A exp([S]q) B = AB + a AKB + b AK^2B
+        with K = [axis] (revolute; a = sin q, b = 1 - cos q, Rodrigues, Lynch & Park eq. 3.51) or K putting
+        the axis in the translation column (prismatic; a = q, b = 0). Each record holds AB, C1 = AKB and
+        C2 = AK^2B as their top three rows, the joint axis and a point on it in link frame i (B^-1 applied),
+        and the joint type. ``link_screws[i]`` is the joint's unit screw [v; w] in link frame i (about its origin).
         """
-        n = self.n
-        self.local0 = np.zeros((n, 4, 4))
-        self.local_coeffs = np.zeros((n, 16, 3))
-        self.axis_point = np.zeros((n, 4, 2))
-        self.link_screws = np.zeros((n, 6))
-        self.batch_steps = np.zeros((n, 4, 4))
-        self.batch_offsets = np.zeros((n, 4, 4))
-        previous = np.eye(4)
+        self.chain = np.zeros(self.n, dtype=CHAIN_DTYPE)
+        self.link_screws = np.zeros((self.n, 6))
         for i, j in enumerate(self.joints):
             A, B = j.origin, j.offset
             K = np.zeros((4, 4))
-            C2 = np.zeros((4, 4))
             if j.type == REVOLUTE:
                 K[:3, :3] = skew(j.axis)
-                C2 = A @ K @ K @ B
             else:
                 K[:3, 3] = j.axis
-            C1, zero = A @ K @ B, np.zeros((4, 4))
-            # sin q C1 + (1 - cos q) C2 = C2 + [sin, cos, q] . [C1, -C2, 0]; prismatic: q C1 = [.] . [0, 0, C1]
-            self.local0[i] = A @ B + C2
-            coeffs = [C1, -C2, zero] if j.type == REVOLUTE else [zero, zero, C1]
-            self.local_coeffs[i] = np.stack([c.ravel() for c in coeffs], axis=1)
+            record = self.chain[i]
+            record["AB"] = (A @ B)[:3]
+            record["C1"] = (A @ K @ B)[:3]
+            record["C2"] = (A @ K @ K @ B)[:3] if j.type == REVOLUTE else 0.0
             Binv = inv_transform(B)
-            self.axis_point[i, :3, 0] = Binv[:3, :3] @ j.axis
-            self.axis_point[i, :, 1] = Binv[:, 3]
-            axis, point = self.axis_point[i, :3, 0], self.axis_point[i, :3, 1]
+            axis, point = Binv[:3, :3] @ j.axis, Binv[:3, 3]
+            record["axis"], record["point"], record["revolute"] = axis, point, j.type == REVOLUTE
             self.link_screws[i] = np.concatenate([np.cross(point, axis), axis] if j.type == REVOLUTE else [axis, np.zeros(3)])
-            Rz = transform(rotation_z_to(j.axis))
-            self.batch_steps[i] = previous @ A @ Rz
-            previous = self.batch_offsets[i] = Rz.T @ B
+        self.chain.flags.writeable = False
 
     def frame(self, name):
         """(link index, 4x4 offset) of a named frame; unknown names raise VelkinError listing the known ones."""

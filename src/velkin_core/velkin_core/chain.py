@@ -1,0 +1,196 @@
+"""The serial chain in compiled code: link poses, reference frames and geometric Jacobian columns.
+
+Every function here is a numba ``kernel`` (velkin_core.jit) over the packed chain of a Robot
+(``Robot.chain``, one record per joint, see ``model.CHAIN_DTYPE``) and caller-owned buffers; none
+allocates, and the batched forms loop over configurations inside compiled code. Rigid transforms
+are stored as their top three rows (3, 4): [R | p].
+
+Notation: link i is moved by joint i (1-based in the books, 0-based here); T_0i is its pose in the
+base frame; the reference frame of a Jacobian is fixed to one link ``link`` (0 = the base) at the
+transform ``target`` from that link's frame (a named frame's offset, with the reference point
+folded into its translation). ``frame`` selects the Jacobian's frame: BASE, TOOL or SPACE
+(kinematics.py's module docstring).
+"""
+
+import math
+
+import numpy as np
+
+from .jit import kernel
+
+BASE, TOOL, SPACE = 0, 1, 2
+
+
+@kernel
+def joint_motion(joint, qi):
+    """(a, b) with T_{i-1,i}(q_i) = AB + a AKB + b AK^2B (model docstring).
+
+    Revolute: exp([w] q) = I + sin q [w] + (1 - cos q) [w]^2 (Rodrigues, Lynch & Park eq. 3.51);
+    prismatic: exp([S] q) = I + q [S] (translation q along the axis).
+    """
+    if joint.revolute:
+        return math.sin(qi), 1.0 - math.cos(qi)
+    return qi, 0.0
+
+
+@kernel
+def link_poses_into(chain, q, count, poses):
+    """T_0i (3, 4) of links 1..count into poses[0:count]: T_0i = T_0,i-1 T_i-1,i(q_i) (Spong eq. 3.13).
+
+    The local transform is written into poses[i], then multiplied by T_0,i-1 in place column by column
+    (column c of the product needs only column c of the local transform), so no scratch is needed.
+    """
+    for i in range(count):
+        joint = chain[i]
+        a, b = joint_motion(joint, q[i])
+        L = poses[i]
+        for r in range(3):
+            for c in range(4):
+                L[r, c] = joint.AB[r, c] + a * joint.C1[r, c] + b * joint.C2[r, c]
+        if i == 0:
+            continue
+        P = poses[i - 1]
+        for c in range(4):
+            l0, l1, l2 = L[0, c], L[1, c], L[2, c]
+            for r in range(3):
+                x = P[r, 0] * l0 + P[r, 1] * l1 + P[r, 2] * l2
+                L[r, c] = x + P[r, 3] if c == 3 else x
+
+
+@kernel
+def compose_into(A, B, out):
+    """out = A B for rigid transforms as (3, 4) top rows: [R_A R_B | R_A p_B + p_A] (Spong eq. 2.65). out aliases neither."""
+    for r in range(3):
+        for c in range(4):
+            x = A[r, 3] if c == 3 else 0.0
+            for m in range(3):
+                x += A[r, m] * B[m, c]
+            out[r, c] = x
+
+
+@kernel
+def reference_pose_into(poses, link, target, out):
+    """T_0,ref = T_0,link target (3, 4); the base (link 0) is the identity, so T_0,ref = target there."""
+    if link == 0:
+        for r in range(3):
+            for c in range(4):
+                out[r, c] = target[r, c]
+    else:
+        compose_into(poses[link - 1], target, out)
+
+
+@kernel
+def jacobian_columns_into(chain, poses, link, ref, frame, J):
+    """Geometric Jacobian (6, n) about the origin of ref = T_0,ref (3, 4), from link poses T_0i.
+
+    Column i (Spong eqs. 4.53, 4.58), with z_i = R_0i a_i the joint axis and o_i = T_0i p_i a point
+    on it (a_i, p_i: ``Joint.axis``/``point`` in link frame i), in base axes:
+    revolute [z_i x (p - o_i); z_i], prismatic [z_i; 0], where p is the reference point (BASE,
+    TOOL) or the base origin (SPACE: Lynch & Park's J_s). TOOL rotates both halves into the reference
+    frame's axes: [R^T v; R^T w] (Craig's ^N J). Joints outboard of ``link`` do not move it: zero columns.
+    """
+    n = chain.shape[0]
+    px, py, pz = (0.0, 0.0, 0.0) if frame == SPACE else (ref[0, 3], ref[1, 3], ref[2, 3])
+    for i in range(n):
+        if i >= link:
+            for r in range(6):
+                J[r, i] = 0.0
+            continue
+        joint, P = chain[i], poses[i]
+        z0 = P[0, 0] * joint.axis[0] + P[0, 1] * joint.axis[1] + P[0, 2] * joint.axis[2]
+        z1 = P[1, 0] * joint.axis[0] + P[1, 1] * joint.axis[1] + P[1, 2] * joint.axis[2]
+        z2 = P[2, 0] * joint.axis[0] + P[2, 1] * joint.axis[1] + P[2, 2] * joint.axis[2]
+        if joint.revolute:
+            dx = px - (P[0, 0] * joint.point[0] + P[0, 1] * joint.point[1] + P[0, 2] * joint.point[2] + P[0, 3])
+            dy = py - (P[1, 0] * joint.point[0] + P[1, 1] * joint.point[1] + P[1, 2] * joint.point[2] + P[1, 3])
+            dz = pz - (P[2, 0] * joint.point[0] + P[2, 1] * joint.point[1] + P[2, 2] * joint.point[2] + P[2, 3])
+            v0, v1, v2 = z1 * dz - z2 * dy, z2 * dx - z0 * dz, z0 * dy - z1 * dx
+            w0, w1, w2 = z0, z1, z2
+        else:
+            v0, v1, v2 = z0, z1, z2
+            w0, w1, w2 = 0.0, 0.0, 0.0
+        if frame == TOOL:  # R^T x: the columns of R dotted with x
+            v0, v1, v2 = (
+                ref[0, 0] * v0 + ref[1, 0] * v1 + ref[2, 0] * v2,
+                ref[0, 1] * v0 + ref[1, 1] * v1 + ref[2, 1] * v2,
+                ref[0, 2] * v0 + ref[1, 2] * v1 + ref[2, 2] * v2,
+            )
+            w0, w1, w2 = (
+                ref[0, 0] * w0 + ref[1, 0] * w1 + ref[2, 0] * w2,
+                ref[0, 1] * w0 + ref[1, 1] * w1 + ref[2, 1] * w2,
+                ref[0, 2] * w0 + ref[1, 2] * w1 + ref[2, 2] * w2,
+            )
+        J[0, i], J[1, i], J[2, i] = v0, v1, v2
+        J[3, i], J[4, i], J[5, i] = w0, w1, w2
+
+
+@kernel
+def valid_q(chain, q):
+    """True if q holds one finite value per joint of the chain."""
+    if q.shape[0] != chain.shape[0]:
+        return False
+    for v in q:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@kernel
+def jacobian_into(chain, q, link, target, frame, poses, J):
+    """One configuration: link poses into poses[0:n], the reference pose into poses[n], the Jacobian into J (6, n).
+
+    poses: (n + 1, 3, 4) scratch owned by the caller. Returns False (and computes nothing) unless q is valid (``valid_q``).
+    """
+    if not valid_q(chain, q):
+        return False
+    n = chain.shape[0]
+    link_poses_into(chain, q, link, poses)
+    reference_pose_into(poses, link, target, poses[n])
+    jacobian_columns_into(chain, poses, link, poses[n], frame, J)
+    return True
+
+
+@kernel
+def reference_pose_kernel(chain, q, link, target, poses):
+    """FK of one configuration: T_0,ref into poses[n] (poses (n + 1, 3, 4) as in jacobian_into). False unless q is valid."""
+    if not valid_q(chain, q):
+        return False
+    link_poses_into(chain, q, link, poses)
+    reference_pose_into(poses, link, target, poses[chain.shape[0]])
+    return True
+
+
+@kernel
+def link_poses_kernel(chain, q, poses):
+    """Poses of every link 1..n of one configuration into poses[0:n] (3, 4). False unless q is valid."""
+    if not valid_q(chain, q):
+        return False
+    link_poses_into(chain, q, chain.shape[0], poses)
+    return True
+
+
+@kernel
+def jacobian_batch(chain, Q, link, target, frame, J, T):
+    """Batch (N, n) -> J (N, 6, n) and the reference poses T (N, 3, 4); one scratch chain for all configurations."""
+    n = chain.shape[0]
+    poses = np.empty((n, 3, 4))
+    for k in range(Q.shape[0]):
+        link_poses_into(chain, Q[k], link, poses)
+        reference_pose_into(poses, link, target, T[k])
+        jacobian_columns_into(chain, poses, link, T[k], frame, J[k])
+
+
+@kernel
+def reference_pose_batch(chain, Q, link, target, T):
+    """Batch (N, n) -> T_0,ref (N, 3, 4)."""
+    poses = np.empty((chain.shape[0], 3, 4))
+    for k in range(Q.shape[0]):
+        link_poses_into(chain, Q[k], link, poses)
+        reference_pose_into(poses, link, target, T[k])
+
+
+@kernel
+def link_poses_batch(chain, Q, poses):
+    """Batch (N, n) -> poses of links 1..n (N, n, 3, 4)."""
+    for k in range(Q.shape[0]):
+        link_poses_into(chain, Q[k], chain.shape[0], poses[k])

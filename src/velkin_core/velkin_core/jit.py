@@ -1,0 +1,48 @@
+"""The one compiled backend of velkin_core: numba, with an on-disk cache that never stops an import.
+
+Every hot path is a ``@kernel`` function: plain Python over float64 arrays, compiled by numba's
+nopython mode the first time it is called with a given signature, and cached on disk so that the
+next process loads the machine code instead of compiling it (``make setup`` fills the cache, see
+``velkin_core.warmup``).
+
+Where the cache goes (numba's own locators, tried in this order):
+
+1. ``$NUMBA_CACHE_DIR`` when it is set;
+2. ``__pycache__`` beside the source file, when that directory is writable (a source checkout, an
+   editable install);
+3. the per-user cache directory (``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``) when the package
+   directory is read-only (a colcon install, system site-packages).
+
+When none of them can be written, the kernel is compiled in memory for this process only: an
+import never fails because a cache cannot be written.
+"""
+
+import numba
+
+# Compiled code follows IEEE 754 exactly (no fastmath): results equal the formulas to the last bit
+# that numpy would give, and NaN/inf checks stay meaningful.
+_OPTIONS = {"nogil": True, "error_model": "numpy", "boundscheck": False}
+
+
+def kernel(function):
+    """Compile ``function`` with numba (nopython, nogil), cached on disk where any cache can be written."""
+    try:
+        return numba.njit(cache=True, **_OPTIONS)(function)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(cache=False, **_OPTIONS)(function)
+
+
+def any_layout(array):
+    """The numba type of ``array`` with any layout: a kernel compiled for it takes strided views as well."""
+    return numba.typeof(array).copy(layout="A")
+
+
+def specialization(dispatcher, *args):
+    """The compiled form of a kernel for the types of ``args``, as a plain callable without numba's type dispatch.
+
+    args: example values, or numba types (``any_layout``). Loads the code from the cache or compiles it now. It skips the per-call type resolution (about half of the
+    call overhead, benchmarks/bench_kinematics.py), so it must only ever be called with arguments of
+    exactly these types (dtype, dimensions, layout): workspaces use it on buffers they own and on
+    inputs they have checked.
+    """
+    return dispatcher.compile(tuple(a if isinstance(a, numba.types.Type) else numba.typeof(a) for a in args))

@@ -1,0 +1,38 @@
+"""Compile (or load from the cache) every kernel of velkin_core's hot paths, before they are needed.
+
+``make setup`` runs ``python -m velkin_core.warmup`` so that no user meets a compiling kernel, and
+the nodes call ``warm_up(robot)`` before they create their subscriptions. Kernels are compiled per
+argument types, not per robot, so warming up on one built-in robot serves every robot.
+"""
+
+import sys
+import time
+
+import numpy as np
+
+
+def warm_up(robot=None):
+    """Run each hot path once on ``robot`` (default: the built-in ur5e); returns the seconds it took."""
+    from .kinematics import KinematicsWorkspace, fk, jacobian, link_poses
+    from .loader import load_robot
+
+    start = time.perf_counter()
+    robot = load_robot("ur5e") if robot is None else robot
+    q = np.zeros(robot.n)
+    Q = np.zeros((2, robot.n))
+    for frame in ("base", "tool", "space"):
+        KinematicsWorkspace(robot, frame).jacobian(q)
+        jacobian(robot, q, frame)
+        jacobian(robot, Q, frame)
+    KinematicsWorkspace(robot).pose(q)
+    fk(robot, q), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
+    return time.perf_counter() - start
+
+
+def main():
+    """``python -m velkin_core.warmup``: warm the kernel cache and say how long it took."""
+    print(f"velkin_core: kernels compiled and cached in {warm_up():.1f} s", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
