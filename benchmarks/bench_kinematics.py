@@ -1,19 +1,25 @@
-"""Jacobian speed: velkin_core against a hand-written numpy baseline measured in the same run.
+"""Jacobian speed: velkin_core against Pinocchio and a hand-written numpy baseline, measured in the same run.
 
     python benchmarks/bench_kinematics.py [--quick]
 
-The baseline is what a user writes without a library: build each standard-DH matrix with
-numpy.array, chain them, and take the columns z x (p - o) with numpy.cross (Spong eq. 4.60).
-Targets (issue 2): one 6-DoF Jacobian <= 15 us; batched N = 100,000 <= 0.5 us per configuration.
-If pinocchio is importable, its ratio is printed too (never required; it is checked to agree first).
+Baselines, timed in this run: Pinocchio's ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED, the tool frame)
+called from Python, one configuration at a time (a batch is a Python loop over it); and what a user
+writes without a library: standard-DH matrices chained with numpy and columns z x (p - o) with
+numpy.cross (Spong eq. 4.60). Each figure is the median of 3 rounds.
+
+Targets (issue 10): one Jacobian <= 1.0x Pinocchio's time (velkin's allocation-free
+``KinematicsWorkspace.jacobian``; the allocating ``jacobian()`` is printed too); batched N = 100,000
+>= 3x the throughput of a Pinocchio loop.
 """
 
 import argparse
 import time
 
 import numpy as np
+from pinocchio_model import pinocchio_model
 
 from velkin_core import jacobian, load_robot
+from velkin_core.kinematics import KinematicsWorkspace
 from velkin_core.robots.builtins import BUILTINS
 
 
@@ -42,48 +48,24 @@ def naive_jacobian(dh_rows, q):
     return J
 
 
-def per_call(fn, seconds):
-    """Median over 5 rounds of the mean time per call (s)."""
+def per_call(fn, seconds, rounds=3):
+    """Median over ``rounds`` of the mean time per call (s), after a calibration run of seconds / 10."""
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds / 10:
         fn()
         n += 1
-    rounds = []
-    for _ in range(5):
+    times = []
+    for _ in range(rounds):
         t0 = time.perf_counter()
         for _ in range(n):
             fn()
-        rounds.append((time.perf_counter() - t0) / n)
-    return float(np.median(rounds))
+        times.append((time.perf_counter() - t0) / n)
+    return float(np.median(times))
 
 
-def pinocchio_jacobian_fn(robot, q):
-    """A function computing Pinocchio's LOCAL_WORLD_ALIGNED tool Jacobian of the same chain, or None.
-
-    Pinocchio's joint i sits at B_{i-1} A_i in its parent joint's frame (model.py's A, B); the tool is
-    an operational frame at B_n tool. Returns None when pinocchio is not importable.
-    """
-    try:
-        import pinocchio as pin
-    except ImportError:
-        return None
-    model = pin.Model()
-    parent, previous = 0, np.eye(4)
-    for j in robot.joints:
-        placement = previous @ j.origin
-        motion = pin.JointModelRevoluteUnaligned(j.axis) if j.type == "revolute" else pin.JointModelPrismaticUnaligned(j.axis)
-        parent = model.addJoint(parent, motion, pin.SE3(placement[:3, :3], placement[:3, 3]), j.name)
-        previous = j.offset
-    tool = previous @ robot.tool
-    frame = model.addFrame(pin.Frame("tool", parent, pin.SE3(tool[:3, :3], tool[:3, 3]), pin.FrameType.OP_FRAME))
-    data = model.createData()
-    ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-    def fn():
-        return pin.computeFrameJacobian(model, data, q, frame, ref)
-
-    assert np.allclose(fn(), jacobian(robot, q), atol=1e-12), "pinocchio model disagrees with velkin"
-    return fn
+def row(case, ours, base, unit="us/call", better="lower"):
+    """One line: velkin's time, the baseline's, and velkin / baseline (a time ratio: < 1 is faster)."""
+    print(f"{case + f' ({unit})':52} {ours * 1e6:10.3f} {base * 1e6:10.3f} {ours / base:9.2f}x")
 
 
 def main():
@@ -93,25 +75,28 @@ def main():
     seconds = 0.3 if args.quick else 2.0
     N = 10_000 if args.quick else 100_000
     rng = np.random.default_rng(0)
-    print(f"{'case':44} {'velkin':>12} {'baseline':>12} {'speed-up':>9}")
-    for name in ("ur5e", "puma560"):
+    print(f"{'case':52} {'velkin':>10} {'baseline':>10} {'ratio':>10}   (ratio = velkin time / baseline time)")
+    for name in ("ur5e", "panda"):
         robot = load_robot(name)
-        rows = BUILTINS[name]["joints"]
         q = rng.uniform(-2, 2, robot.n)
-        assert np.allclose(naive_jacobian(rows, q), jacobian(robot, q), atol=1e-12)
-        ours = per_call(lambda: jacobian(robot, q), seconds)
-        base = per_call(lambda: naive_jacobian(rows, q), seconds)
-        print(f"{name + ' single Jacobian (us/call)':44} {ours * 1e6:12.2f} {base * 1e6:12.2f} {base / ours:8.1f}x")
         Q = rng.uniform(-2, 2, (N, robot.n))
-        ours_b = per_call(lambda: jacobian(robot, Q), seconds) / N
-        print(f"{name + f' batched N={N} (us/config)':44} {ours_b * 1e6:12.3f} {base * 1e6:12.2f} {base / ours_b:8.1f}x")
-        pin_fn = pinocchio_jacobian_fn(robot, q)
-        if pin_fn is None:
-            print(f"{name + ' pinocchio':44} not importable here, no ratio printed")
-        else:
-            t_pin = per_call(pin_fn, seconds)
-            print(f"{name + ' pinocchio single (us/call)':44} {ours * 1e6:12.2f} {t_pin * 1e6:12.2f} {t_pin / ours:8.2f}x")
-        print(f"{'':44} targets: single <= 15 us ({ours * 1e6 / 15:.2f}x the target), batched <= 0.5 us ({ours_b * 1e6 / 0.5:.2f}x)")
+        pin, model, data, tool = pinocchio_model(robot)
+        ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        assert np.allclose(pin.computeFrameJacobian(model, data, q, tool, ref), jacobian(robot, q), atol=1e-12)
+        workspace = KinematicsWorkspace(robot)
+        t_ws = per_call(lambda: workspace.jacobian(q), seconds)
+        t_fn = per_call(lambda: jacobian(robot, q), seconds)
+        t_pin = per_call(lambda: pin.computeFrameJacobian(model, data, q, tool, ref), seconds)
+        row(f"{name} one Jacobian, workspace vs pinocchio", t_ws, t_pin)
+        row(f"{name} one Jacobian, jacobian() vs pinocchio", t_fn, t_pin)
+        t_batch = per_call(lambda: jacobian(robot, Q), seconds, rounds=3) / N
+        t_pin_loop = per_call(lambda: [pin.computeFrameJacobian(model, data, x, tool, ref) for x in Q[:1000]], seconds) / 1000
+        row(f"{name} batched N={N} vs a pinocchio loop", t_batch, t_pin_loop, "us/config")
+        print(f"{'':52} throughput {t_pin_loop / t_batch:.1f}x a pinocchio loop (target >= 3x)")
+        if name in BUILTINS and "joints" in BUILTINS[name] and BUILTINS[name].get("convention", "standard") == "standard":
+            rows = BUILTINS[name]["joints"]
+            assert np.allclose(naive_jacobian(rows, q), jacobian(robot, q), atol=1e-12)
+            row(f"{name} one Jacobian, workspace vs numpy DH", t_ws, per_call(lambda: naive_jacobian(rows, q), seconds))
 
 
 if __name__ == "__main__":

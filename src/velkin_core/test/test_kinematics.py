@@ -1,6 +1,8 @@
 """Forward kinematics and geometric Jacobians: the seeds' worked examples, finite differences in every
 frame, batch forms, property tests, twist/wrench frame changes and bad input."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -322,3 +324,49 @@ def test_bad_input_to_fk_and_jacobian_names_the_problem():
         jacobian(robot, np.zeros(6), frame="world")
     with pytest.raises(VelkinError, match="point: expected a finite 3-vector"):
         jacobian(robot, np.zeros(6), point=[0.0, 1.0])
+
+
+def test_workspace_returns_its_own_buffers_and_equals_the_functions():
+    from velkin_core.kinematics import KinematicsWorkspace
+
+    robot = load_robot("panda")
+    rng = np.random.default_rng(11)
+    for frame in ("base", "tool", "space"):
+        workspace = KinematicsWorkspace(robot, frame=frame, link="link4", point=[0.1, 0.0, -0.2])
+        for q in rng.uniform(-2, 2, (5, robot.n)):
+            J = workspace.jacobian(q)
+            assert J is workspace.J
+            np.testing.assert_array_equal(J, jacobian(robot, q, frame=frame, link="link4", point=[0.1, 0.0, -0.2]))
+            np.testing.assert_allclose(workspace.pose(), fk(robot, q, "link4") @ transform(p=[0.1, 0.0, -0.2]), atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "q, message",
+    [
+        ([0.0] * 6, "expected 7 values"),
+        (np.zeros(8), "expected 7 values"),
+        (np.array([0.0, 1.0, np.nan, 0.0, 0.0, 0.0, 0.0]), "non-finite value for joint(s) ['panda_joint3']"),
+        (np.zeros((2, 7)), "expected one configuration"),
+        (np.full(14, np.inf)[::2], "non-finite"),
+    ],
+)
+def test_workspace_refuses_bad_q_like_the_functions(q, message):
+    from velkin_core.kinematics import KinematicsWorkspace
+
+    workspace = KinematicsWorkspace(load_robot("panda"))
+    with pytest.raises(VelkinError, match=re.escape(message)):
+        workspace.jacobian(q)
+    with pytest.raises(VelkinError, match=re.escape(message)):
+        workspace.pose(q)
+
+
+def test_workspace_takes_lists_integers_and_strided_views():
+    from velkin_core.kinematics import KinematicsWorkspace
+
+    robot = load_robot("panda")
+    workspace = KinematicsWorkspace(robot)
+    wide = np.zeros((7, 2))
+    wide[:, 0] = [0, 1, 0, -1, 0, 1, 0]
+    expected = jacobian(robot, wide[:, 0].copy())
+    for q in ([0, 1, 0, -1, 0, 1, 0], np.array([0, 1, 0, -1, 0, 1, 0]), wide[:, 0]):
+        np.testing.assert_array_equal(workspace.jacobian(q), expected)

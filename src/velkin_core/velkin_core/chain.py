@@ -136,27 +136,29 @@ def valid_q(chain, q):
 
 
 @kernel
-def jacobian_into(chain, q, link, target, frame, poses, J):
-    """One configuration: link poses into poses[0:n], the reference pose into poses[n], the Jacobian into J (6, n).
+def jacobian_into(chain, q, link, frame, frames, J):
+    """One configuration's Jacobian into J (6, n), in the caller's scratch ``frames`` (n + 2, 3, 4).
 
-    poses: (n + 1, 3, 4) scratch owned by the caller. Returns False (and computes nothing) unless q is valid (``valid_q``).
+    frames[0:n] receive the link poses and frames[n] the reference pose T_0,ref; frames[n + 1] holds
+    the target (input). Returns False (and computes nothing) unless q is valid (``valid_q``).
     """
     if not valid_q(chain, q):
         return False
     n = chain.shape[0]
-    link_poses_into(chain, q, link, poses)
-    reference_pose_into(poses, link, target, poses[n])
-    jacobian_columns_into(chain, poses, link, poses[n], frame, J)
+    link_poses_into(chain, q, link, frames)
+    reference_pose_into(frames, link, frames[n + 1], frames[n])
+    jacobian_columns_into(chain, frames, link, frames[n], frame, J)
     return True
 
 
 @kernel
-def reference_pose_kernel(chain, q, link, target, poses):
-    """FK of one configuration: T_0,ref into poses[n] (poses (n + 1, 3, 4) as in jacobian_into). False unless q is valid."""
+def reference_pose_kernel(chain, q, link, frames):
+    """FK of one configuration: T_0,ref into frames[n] (``frames`` as in jacobian_into). False unless q is valid."""
     if not valid_q(chain, q):
         return False
-    link_poses_into(chain, q, link, poses)
-    reference_pose_into(poses, link, target, poses[chain.shape[0]])
+    link_poses_into(chain, q, link, frames)
+    n = chain.shape[0]
+    reference_pose_into(frames, link, frames[n + 1], frames[n])
     return True
 
 

@@ -73,6 +73,13 @@ def _checked(robot, q):
     return np.ascontiguousarray(robot.check_q(q))
 
 
+def frames_buffer(robot, target):
+    """The chain kernels' scratch (n + 2, 3, 4) for one configuration, with ``target`` in its last slot."""
+    frames = np.zeros((robot.n + 2, 3, 4))
+    frames[robot.n + 1] = target[:3]
+    return frames
+
+
 class KinematicsWorkspace:
     """Buffers and the bound reference frame for one configuration at a time (Pinocchio's Data).
 
@@ -83,41 +90,38 @@ class KinematicsWorkspace:
     def __init__(self, robot, frame="base", link=None, point=None):
         self.robot = robot
         self.frame = frame
-        code = frame_code(frame)
+        self._code = frame_code(frame)
         self.link, target = reference_target(robot, link, point)
-        n = robot.n
-        self._poses = np.zeros((n + 1, 3, 4))
-        self.J = np.zeros((6, n))
+        self._frames = frames_buffer(robot, target)
+        self.J = np.zeros((6, robot.n))
         self.T = np.eye(4)
-        q_type = any_layout(np.zeros(n))
-        self._target = target
-        self._jacobian = specialization(chain.jacobian_into, robot.chain, q_type, self.link, target, code, self._poses, self.J)
-        self._pose = specialization(chain.reference_pose_kernel, robot.chain, q_type, self.link, target, self._poses)
-        self._code = code
+        q_type = any_layout(np.zeros(robot.n))
+        self._jacobian = specialization(chain.jacobian_into, robot.chain, q_type, self.link, self._code, self._frames, self.J)
+        self._pose = specialization(chain.reference_pose_kernel, robot.chain, q_type, self.link, self._frames)
 
     def _q(self, q):
-        """q itself when the compiled kernels take it as it is (a 1-D float array; they check length and values), else converted."""
-        if type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1:
-            return q
+        """q checked and converted for the compiled kernels (a 1-D float array; they check its length and values)."""
         q = self.robot.check_q(q)
         if q.ndim != 1:
             raise VelkinError(f"q: expected one configuration of {self.robot.n} values, got shape {q.shape}")
         return q
 
     def jacobian(self, q):
-        """J (6, n) of the bound frame at q (n,); non-finite q raises VelkinError."""
-        q = self._q(q)
-        if not self._jacobian(self.robot.chain, q, self.link, self._target, self._code, self._poses, self.J):
+        """J (6, n) of the bound frame at q (n,); a wrong length or non-finite q raises VelkinError."""
+        if type(q) is not np.ndarray or q.dtype is not _FLOAT or q.ndim != 1:
+            q = self._q(q)
+        if not self._jacobian(self.robot.chain, q, self.link, self._code, self._frames, self.J):
             self.robot.check_q(q)
         return self.J
 
     def pose(self, q=None):
         """T_0,ref (4, 4) of the reference point at q, or as left by the last ``jacobian`` call when q is None."""
         if q is not None:
-            q = self._q(q)
-            if not self._pose(self.robot.chain, q, self.link, self._target, self._poses):
+            if type(q) is not np.ndarray or q.dtype is not _FLOAT or q.ndim != 1:
+                q = self._q(q)
+            if not self._pose(self.robot.chain, q, self.link, self._frames):
                 self.robot.check_q(q)
-        self.T[:3] = self._poses[self.robot.n]
+        self.T[:3] = self._frames[self.robot.n]
         return self.T
 
 
@@ -141,9 +145,9 @@ def fk(robot, q, frame=None):
     q = _checked(robot, q)
     k, target = reference_target(robot, frame)
     if q.ndim == 1:
-        poses = np.empty((robot.n + 1, 3, 4))
-        chain.reference_pose_kernel(robot.chain, q, k, target, poses)
-        return _homogeneous(poses[robot.n])
+        frames = frames_buffer(robot, target)
+        chain.reference_pose_kernel(robot.chain, q, k, frames)
+        return _homogeneous(frames[robot.n])
     T = np.empty((q.shape[0], 3, 4))
     chain.reference_pose_batch(robot.chain, q, k, target, T)
     return _homogeneous(T)
@@ -162,10 +166,10 @@ def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
     q = _checked(robot, q)
     k, target = reference_target(robot, link, point)
     if q.ndim == 1:
-        poses = np.empty((robot.n + 1, 3, 4))
+        frames = frames_buffer(robot, target)
         J = np.empty((6, robot.n))
-        chain.jacobian_into(robot.chain, q, k, target, code, poses, J)
-        T = _homogeneous(poses[robot.n])
+        chain.jacobian_into(robot.chain, q, k, code, frames, J)
+        T = _homogeneous(frames[robot.n])
     else:
         J = np.empty((q.shape[0], 6, robot.n))
         T = np.empty((q.shape[0], 3, 4))
