@@ -75,10 +75,11 @@ class Robot:
     Attributes: ``name``, ``joints`` (tuple of Joint, base to tip), ``n``, ``joint_names``,
     ``base`` and ``tip`` (link names), ``tool`` (4x4, last link -> tip), ``frames`` (name ->
     (link index, 4x4)), limit arrays ``lower``, ``upper``, ``velocity_limits``, ``effort_limits``,
-    and ``is_revolute`` (bool array).
+    and ``is_revolute`` (bool array). ``branches`` (an ``inertia.Branches`` or None): the bodies the links
+    carry off the chain, and ``branch_joint_names``, the movable joints they hang from (``with_branch_positions``).
     """
 
-    def __init__(self, name, joints, tool=None, base="base_link", tip="tool0", frames=None):
+    def __init__(self, name, joints, tool=None, base="base_link", tip="tool0", frames=None, branches=None):
         joints = tuple(joints)
         if not joints:
             raise VelkinError(f"robot {name!r}: the chain has no actuated joint")
@@ -130,6 +131,8 @@ class Robot:
         all_frames.update(frames or {})
         all_frames[tip] = (self.n, self.tool)
         self.frames = all_frames
+        self.branches = branches
+        self.branch_joint_names = () if branches is None else branches.joint_names
         self._precompute()
 
     def _precompute(self):
@@ -184,6 +187,16 @@ class Robot:
             return self.frames[name]
         except KeyError:
             raise VelkinError(f"unknown frame/link {name!r} on robot {self.name!r}; known: {sorted(self.frames)}") from None
+
+    def with_branch_positions(self, positions):
+        """This robot with the bodies off the chain lumped into the links at ``positions`` ({joint name: rad or m})
+        of the movable joints off the chain (``branch_joint_names``; absent ones at 0, mimic joints following
+        their leader); ``self`` when nothing changes. Cached: the same positions give the same Robot object."""
+        if self.branches is not None:
+            return self.branches.relump(self, positions)
+        if positions:
+            raise VelkinError(f"branch positions: {sorted(positions)} are not movable joints off the chain of robot {self.name!r}; it has none")
+        return self
 
     def check_q(self, q, field_name="q"):
         """q as a float array of shape (n,) or (N, n); wrong length or NaN/inf raise VelkinError."""

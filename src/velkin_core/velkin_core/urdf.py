@@ -5,8 +5,14 @@ A URDF joint places its child link at T_parent,child(q) = T_origin exp([S] q), w
 A = T_origin and B = I in the model's A exp([S] q) B. The chain is the path from ``base`` (default:
 the root link) down to ``tip`` (default: the only leaf below base). Fixed joints on the chain are
 merged into the next actuated joint's A, or into the tool transform after the last one; every chain
-link stays reachable as a named frame. Each moving link's inertial also holds, by the parallel-axis
-theorem, those of the chain links fixed to it. DTDs and entities are refused (no billion laughs).
+link stays reachable as a named frame. DTDs and entities are refused (no billion laughs).
+
+Inertia of the whole tree: each moving link's inertial also holds every body it carries (inertia.py):
+the chain links fixed to it, and the subtrees off the chain below it, through fixed joints and through
+movable joints off the chain (revolute, continuous, prismatic; at 0, a <mimic> one at its offset plus
+its multiplier times its leader's position; floating and planar ones at their origin). Those movable
+joints are the Robot's ``branch_joint_names``; ``Robot.with_branch_positions`` lumps again at others.
+Bodies hanging from the base, or from links fixed to it, move with no joint and are left out.
 """
 
 import math
@@ -15,6 +21,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from .errors import VelkinError
+from .inertia import BranchJoint, Branches, CarriedBody, rotate_inertia
 from .model import PRISMATIC, REVOLUTE, Inertial, Joint, Limits, Robot
 from .se3 import xyz_rpy
 
@@ -48,12 +55,57 @@ def robot_from_urdf(xml, base=None, tip=None, source="URDF string"):
     if not actuated:
         raise VelkinError(f"{source}: the chain {base!r} -> {tip!r} has no actuated joint")
 
-    model_joints = []
-    for i, (name, jtype, A, axis, child, limits) in enumerate(actuated, start=1):
-        parts = [(_inertial(links[L], f"{source}: link {L!r}"), T_iL) for L, (idx, T_iL) in frames.items() if idx == i]
-        inertial = _merge([(I, Tk) for I, Tk in parts if I is not None])
-        model_joints.append(Joint(name, jtype, origin=A, axis=axis, link=child, limits=limits, inertial=inertial))
-    return Robot(root.get("name", "robot"), model_joints, tool=frames[tip][1], base=base, tip=tip, frames=frames)
+    branches = _branches(links, joints, set(path), frames, len(actuated), source)
+    inertials = branches.inertials(branches.positions)
+    model_joints = [
+        Joint(name, jtype, origin=A, axis=axis, link=child, limits=limits, inertial=inertial)
+        for (name, jtype, A, axis, child, limits), inertial in zip(actuated, inertials)
+    ]
+    return Robot(root.get("name", "robot"), model_joints, tool=frames[tip][1], base=base, tip=tip, frames=frames, branches=branches)
+
+
+def _branches(links, joints, on_chain, frames, n, source):
+    """The Branches of the chain: every link's body carried by chain link k >= 1 (``frames``: chain link ->
+    (k, T_k,link)) with the movable joints off the chain it hangs from, walked depth first in document order."""
+    children = {}
+    for j in joints.values():
+        if j not in on_chain:
+            children.setdefault(j.find("parent").get("link"), []).append(j)
+    branch_joints, bodies = [], []
+
+    def carry(link, k, moving, T):
+        inertial = _inertial(links[link], f"{source}: link {link!r}")
+        if inertial is not None:
+            bodies.append(CarriedBody(k, moving, T, inertial))
+        for j in children.get(link, []):
+            name, child = j.get("name"), j.find("child").get("link")
+            where = f"{source}: joint {name!r}"
+            T_child = T @ _origin(j, where)
+            if j.get("type") in _ACTUATED:
+                axis = _floats(_attr(j, "axis", "xyz", "1 0 0"), 3, f"{where} <axis xyz>")
+                norm = np.linalg.norm(axis)
+                if norm < 1e-12:
+                    raise VelkinError(f"{where} <axis xyz>: expected a non-zero 3-vector, got {axis.tolist()}")
+                branch_joints.append(BranchJoint(name, _ACTUATED[j.get("type")], moving, T_child, axis / norm, _mimic(j, where)))
+                carry(child, k, len(branch_joints) - 1, np.eye(4))
+            else:  # fixed; floating and planar held at their origin
+                carry(child, k, moving, T_child)
+
+    for link, (k, T) in frames.items():
+        if k > 0:
+            carry(link, k, None, T)
+    return Branches(n, branch_joints, bodies)
+
+
+def _mimic(j, where):
+    """<mimic joint multiplier offset> as (leader, multiplier, offset) (defaults 1, 0), or None."""
+    e = j.find("mimic")
+    if e is None:
+        return None
+    leader = e.get("joint")
+    if not leader:
+        raise VelkinError(f"{where} <mimic>: missing attribute 'joint'")
+    return leader, _number(e, "multiplier", f"{where} <mimic>", 1.0), _number(e, "offset", f"{where} <mimic>", 0.0)
 
 
 def _parse(xml, source):
@@ -220,23 +272,5 @@ def _inertial(link, where):
     c = {k: _number(inertia_e, k, f"{where} <inertia>") for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
     I = np.array([[c["ixx"], c["ixy"], c["ixz"]], [c["ixy"], c["iyy"], c["iyz"]], [c["ixz"], c["iyz"], c["izz"]]])
     T = _origin(e, where + " <inertial>")
-    return Inertial(mass=mass, com=T[:3, 3], inertia=T[:3, :3] @ I @ T[:3, :3].T)
+    return Inertial(mass=mass, com=T[:3, 3], inertia=rotate_inertia(T[:3, :3], I))
 
-
-def _merge(parts):
-    """One Inertial in the moving link's frame from (Inertial in frame F, T_link,F) parts.
-
-    com = sum m_i c_i / M; I = sum R_i I_i R_i^T + m_i (|d_i|^2 E - d_i d_i^T), d_i = c_i - com
-    (parallel-axis theorem; Lynch & Park sec. 8.2.1, Steiner's theorem). None if there are no parts.
-    """
-    if not parts:
-        return None
-    masses = np.array([I.mass for I, _ in parts])
-    coms = np.array([T[:3, :3] @ I.com + T[:3, 3] for I, T in parts])
-    M = masses.sum()
-    com = masses @ coms / M if M > 0 else coms[0]
-    inertia = np.zeros((3, 3))
-    for (I, T), m, c in zip(parts, masses, coms):
-        d = c - com
-        inertia += T[:3, :3] @ I.inertia @ T[:3, :3].T + m * (d @ d * np.eye(3) - np.outer(d, d))
-    return Inertial(mass=float(M), com=com, inertia=inertia)
