@@ -71,6 +71,18 @@ joints:
 """
 
 
+ONE_JOINT = "joints:\n  - {name: j1, a: 0.5, alpha: 0.3, d: 0.1, theta: 0.0}\n"
+
+
+def test_dh_yaml_frames_fixed_to_a_link_or_the_base(tmp_path):
+    r = load_robot(write(tmp_path, ONE_JOINT + "frames:\n  cam: {link: link1, xyz: [0.1, 0, 0.2], rpy: [0, 0.5, 0]}\n  mount: {link: base_link}\n"))
+    assert r.frames["mount"][0] == 0 and r.frames["cam"][0] == 1
+    q = [0.7]
+    np.testing.assert_allclose(fk(r, q, "cam"), fk(r, q, "link1") @ xyz_rpy([0.1, 0, 0.2], [0, 0.5, 0]), atol=1e-15)
+    np.testing.assert_allclose(fk(r, q, "mount"), np.eye(4), atol=0)
+    assert load_robot(r, tip="cam").tip == "cam"
+
+
 def write(tmp_path, text, name="robot.yaml"):
     path = tmp_path / name
     path.write_text(text)
@@ -131,6 +143,13 @@ tool: {xyz: [1.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
         ("convention: craig\njoints:\n  - {name: j1, a: 0, alpha: 0, d: 0, theta: 0}\n", ["'craig'", "standard", "modified"]),
         ("joints: []\n", ["'joints'"]),
         ("- just\n- a list\n", ["mapping"]),
+        (ONE_JOINT + "frames: [cam]\n", ["'frames'", "mapping"]),
+        (ONE_JOINT + "frames: {cam: {link: link9}}\n", ["frames.cam", "link9", "'link1'"]),
+        (ONE_JOINT + "frames: {cam: {link: link1, xyz: [0, 0]}}\n", ["frames.cam.xyz", "3 numbers"]),
+        (ONE_JOINT + "frames: {cam: {link: link1, rpy: [0, 0, x]}}\n", ["frames.cam.rpy", "number"]),
+        (ONE_JOINT + "frames: {cam: {link: link1, pose: [0]}}\n", ["frames.cam", "pose"]),
+        (ONE_JOINT + "frames: {link1: {link: base_link}}\n", ["frames.link1", "already"]),
+        (ONE_JOINT + "frames: {tool0: {link: link1}}\n", ["frames.tool0", "already"]),
     ],
 )
 def test_bad_dh_yaml_names_the_file_joint_and_field(tmp_path, text, words):
@@ -171,7 +190,7 @@ def test_select_chain_by_tip_on_a_builtin():
     np.testing.assert_allclose(fk(part, q[:3]), link_poses(full, q)[3], atol=1e-12)
     # the prefix's Jacobian is the full Jacobian of link3 with the wrist columns dropped
     np.testing.assert_allclose(jacobian(part, q[:3]), jacobian(full, q, link="link3")[:, :3], atol=1e-12)
-    assert "link4" not in part.frames and set(part.frames) == {"base_link", "link1", "link2", "link3"}
+    assert "link4" not in part.frames and set(part.frames) == {"base_link", "link1", "link2", "link3", "shoulder_link", "upper_arm_link", "forearm_link"}
 
 
 def test_select_chain_errors():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import velkin_core
-from velkin_core import VelkinError, fk, jacobian, link_poses, load_robot
+from velkin_core import Resolver, VelkinError, fk, jacobian, link_poses, load_robot
 from velkin_core.robots.builtins import BUILTINS
 from velkin_core.se3 import rot_x, rot_y, rot_z, so3_exp, transform, xyz_rpy
 from velkin_core.urdf import robot_from_urdf
@@ -88,6 +88,19 @@ def test_ur5e_urdf_link_frames_are_dh_frames_up_to_the_documented_fixed_offset(u
         dh_frames = link_poses(dh, q)
         for i, (a, alpha, _) in enumerate(UR_DH, start=1):
             np.testing.assert_allclose(fk(ur, q, ur.joints[i - 1].link) @ transform(rot_x(alpha), [a, 0, 0]), dh_frames[i], atol=1e-12)
+
+
+def test_the_builtin_names_every_ur5e_urdf_link_frame_and_keeps_its_dh_names(ur5e_pair):
+    # a UR driver's TwistStamped in wrist_2_link or tool0 means the URDF's frame, in the DH built-in too
+    dh, ur = ur5e_pair
+    assert set(ur.frames) <= set(dh.frames) and {f"link{i}" for i in range(1, 7)} <= set(dh.frames)
+    resolve_dh, resolve_ur = Resolver(dh, limits=False), Resolver(ur, limits=False)
+    for q in RNG.uniform(-np.pi, np.pi, (10, 6)):
+        for name in ur.frames:
+            assert dh.frame(name)[0] == ur.frame(name)[0], name
+            np.testing.assert_allclose(fk(dh, q, name), fk(ur, q, name), rtol=0, atol=1e-12, err_msg=name)
+        xi = RNG.normal(size=6)
+        np.testing.assert_allclose(resolve_dh.step(q, xi, 0.01, frame="wrist_2_link").qdot, resolve_ur.step(q, xi, 0.01, frame="wrist_2_link").qdot, atol=1e-9)
 
 
 def test_ur5e_urdf_inertials_are_the_published_masses_and_coms(ur5e_pair):

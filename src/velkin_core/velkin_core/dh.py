@@ -81,7 +81,29 @@ def robot_from_dh(doc, source="DH table"):
         if not isinstance(t, dict):
             raise VelkinError(f"{source}: field 'tool' must be a mapping with xyz and rpy")
         tool = xyz_rpy(_vector(t.get("xyz", [0, 0, 0]), 3, "tool.xyz"), _vector(t.get("rpy", [0, 0, 0]), 3, "tool.rpy"))
-    return Robot(doc.get("name", "robot"), joints, tool=tool, base=doc.get("base", "base_link"), tip=doc.get("tip", "tool0"))
+    base, tip = doc.get("base", "base_link"), doc.get("tip", "tool0")
+    links = {base: 0, **{j.link: i for i, j in enumerate(joints, start=1)}}
+    frames = _frames(doc.get("frames"), links, tip, source)
+    return Robot(doc.get("name", "robot"), joints, tool=tool, base=base, tip=tip, frames=frames)
+
+
+def _frames(spec, links, tip, source):
+    """The optional ``frames`` mapping, name -> {link, xyz, rpy}: a frame fixed to a link frame (``links``: name ->
+    index; the base is 0) at the transform xyz_rpy(xyz, rpy) from it. Robot.frames entries (index, 4x4)."""
+    if spec is None:
+        return {}
+    if not isinstance(spec, dict):
+        raise VelkinError(f"{source}: field 'frames' must be a mapping of frame name to {{link, xyz, rpy}}, got {spec!r}")
+    out = {}
+    for name, f in spec.items():
+        where = f"{source}: frames.{name}"
+        if name in links or name == tip:
+            raise VelkinError(f"{where}: the name is already a link of the chain or its tip")
+        if not isinstance(f, dict) or f.get("link") not in links or set(f) - {"link", "xyz", "rpy"}:
+            raise VelkinError(f"{where}: expected {{link: one of {sorted(links)}, xyz: [3 numbers], rpy: [3 numbers]}}, got {f!r}")
+        T = xyz_rpy(_vector(f.get("xyz", [0, 0, 0]), 3, f"{where}.xyz"), _vector(f.get("rpy", [0, 0, 0]), 3, f"{where}.rpy"))
+        out[name] = (links[f["link"]], T)
+    return out
 
 
 def _number(x, what):

@@ -10,7 +10,9 @@ Sources:
   Burdick 1986): a2 = 0.4318, a3 = 0.0203, d3 = 0.15005, d4 = 0.4318 m; joint ranges as listed there
   (no velocity or effort limits are given).
 - ur5e: Universal Robots, "DH parameters for calculations of kinematics and dynamics" (UR5e);
-  limits from the UR5e technical specification (+-360 deg, 180 deg/s; 150/150/150/28/28/28 N m).
+  limits from the UR5e technical specification (+-360 deg, 180 deg/s; 150/150/150/28/28/28 N m). Besides
+  its DH link frames link1..link6 it names the URDF's link frames (shoulder_link .. wrist_3_link, as in
+  robots/ur5e.urdf); base_link and tool0 are the same frames in both.
 - panda: Franka Emika, "Robot and interface specifications" (Craig convention, flange d = 0.107 m);
   joint, velocity and torque limits from the same page.
 
@@ -62,6 +64,16 @@ def _lim(lower, upper, velocity=math.inf, effort=math.inf):
 def _deg_limits(ranges, velocity_deg, effort):
     r = math.radians
     return [_lim(r(lo), r(hi), r(v), e) for (lo, hi), v, e in zip(ranges, velocity_deg, effort)]
+
+
+_UR5E_DH = [(0.0, H, 0.1625, 0.0), (-0.425, 0.0, 0.0, 0.0), (-0.3922, 0.0, 0.0, 0.0), (0.0, H, 0.1333, 0.0), (0.0, -H, 0.0997, 0.0), (0.0, 0.0, 0.0996, 0.0)]
+_UR_LINKS = ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"]
+
+
+def _ur_link_frames(table):
+    """The UR description's link frames (robots/ur5e.urdf; a UR driver's frame_ids) on the DH links: URDF link i =
+    DH frame i Rx(-alpha_i) Tx(-a_i), the inverse of the URDF's DH frame i = link i Tx(a_i) Rx(alpha_i)."""
+    return {name: {"link": f"link{i}", "xyz": [-a, 0.0, 0.0], "rpy": [-alpha, 0.0, 0.0]} for i, (name, (a, alpha, _, _)) in enumerate(zip(_UR_LINKS, table), start=1)}
 
 
 # (mass, com, [ixx, iyy, izz, ixy, ixz, iyz]) per link; sources in the module docstring.
@@ -141,10 +153,11 @@ BUILTINS = {
         "convention": "standard",
         "joints": _rows(
             ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"],
-            [(0.0, H, 0.1625, 0.0), (-0.425, 0.0, 0.0, 0.0), (-0.3922, 0.0, 0.0, 0.0), (0.0, H, 0.1333, 0.0), (0.0, -H, 0.0997, 0.0), (0.0, 0.0, 0.0996, 0.0)],
+            _UR5E_DH,
             limits=_deg_limits([(-360, 360)] * 6, [180.0] * 6, [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]),
             inertials=_UR5E_INERTIALS,
         ),
+        "frames": _ur_link_frames(_UR5E_DH),
     },
     "panda": {
         "name": "panda",
