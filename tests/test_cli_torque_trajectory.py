@@ -105,6 +105,14 @@ def test_trajectory_lspb_from_limits_with_an_acceleration_limit(capsys):
     assert json.loads(out)["duration"] == pytest.approx(90 / 30 + 30 / 60, rel=1e-12)
 
 
+def test_trajectory_too_short_names_the_joint(capsys):
+    # UR5e at 180 deg/s: 90 deg on wrist_2_joint in 0.5 s peaks at 270 deg/s
+    code, _, err = run_cli(capsys, "trajectory", "--robot", "ur5e", "--q0", "0,0,0,0,0,0", "--qf", "0,0,0,0,90,0", "--duration", "0.5")
+    assert code == 2 and "too short" in err and "joint 'wrist_2_joint'" in err, err
+    code, _, err = run_cli(capsys, "trajectory", "--q0", "0,0", "--qf", "0,90", "--duration", "0.5", "--max-velocity", "100")
+    assert code == 2 and "joint 'q2'" in err, err  # the table's column name
+
+
 def test_trajectory_table_output(capsys):
     code, out, _ = run_cli(capsys, "trajectory", "--q0", "0,0", "--qf", "1,2", "--duration", "1", "--dt", "0.25")
     assert code == 0

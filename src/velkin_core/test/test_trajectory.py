@@ -182,6 +182,27 @@ def test_given_duration_too_short_for_the_limits_names_the_duration():
         cubic(Q0, QF, 0.5, velocity_limits=V, acceleration_limits=A)
 
 
+NAMES = ("base", "shoulder", "elbow", "wrist")
+
+
+@pytest.mark.parametrize(
+    "build, words",
+    [
+        (lambda: cubic(Q0, QF, 0.5, velocity_limits=V, acceleration_limits=A, joint_names=NAMES), ["0.5 s is too short", "joint 'base'"]),
+        (lambda: quintic(Q0, QF, 0.5, velocity_limits=[9, 0.1, 9, 9], joint_names=NAMES), ["too short", "joint 'shoulder'", "velocity"]),
+        (lambda: lspb(Q0, QF, 1.0, acceleration=[9, 9, 9, 0.5], joint_names=NAMES), ["acceleration", "joint 'wrist'"]),
+        (lambda: via_points(POINTS, TIMES, velocity_limits=[0.01, 9, 9], joint_names=NAMES[:3]), ["too short", "joint 'base'"]),
+        (lambda: cubic(Q0, QF, qd0=[0, 0, 0, 3], velocity_limits=V, joint_names=NAMES), ["qd0", "joint 'wrist'"]),
+        (lambda: cubic(Q0, QF, 1.0, joint_names=NAMES[:3]), ["joint_names", "4 names"]),
+    ],
+)
+def test_errors_name_the_joint_by_its_name_when_names_are_given(build, words):
+    with pytest.raises(VelkinError) as e:
+        build()
+    assert all(w in str(e.value) for w in words), str(e.value)
+    assert "joint 3 " not in str(e.value) and "joint 0 " not in str(e.value)
+
+
 def test_sampling_covers_zero_to_the_duration_and_matches_scalar_evaluation():
     traj = quintic(Q0, QF, 1.05)
     t, q, qd, qdd = traj.sample(0.1)

@@ -9,6 +9,8 @@ velocities and accelerations stay within ``velocity_limits`` and ``acceleration_
 joint; inf = unlimited): the slowest joint sets it and the others are stretched to it. Peaks are
 found exactly (extrema of the polynomials), so sampled values never exceed the limits. When the
 duration is given and limits are too, a duration too short for them raises VelkinError.
+
+Errors name the joint: by ``joint_names`` (n names, e.g. ``robot.joint_names``) when given, else by its index from 0.
 """
 
 import math
@@ -173,7 +175,7 @@ def quintic_coefficients(q0, qf, duration, qd0=0.0, qdf=0.0, qdd0=0.0, qddf=0.0)
     return np.array(np.broadcast_arrays(q0, qd0, np.multiply(qdd0, 0.5), a3, a4, a5))
 
 
-def lspb_blend_time(q0, qf, duration, acceleration):
+def lspb_blend_time(q0, qf, duration, acceleration, joint_names=None):
     """Blend time t_b (n,) of a linear segment with parabolic blends of acceleration |a| (Craig sec. 7.3, "linear function with parabolic blends").
 
     t_b = T/2 - sqrt(a^2 T^2 - 4 a |qf - q0|) / (2 a), which needs a >= 4 |qf - q0| / T^2.
@@ -184,11 +186,26 @@ def lspb_blend_time(q0, qf, duration, acceleration):
     if np.any(short):
         j = int(np.argmax(short))
         need = 4.0 * d[j] / duration**2
-        raise VelkinError(f"acceleration: joint {j} needs at least {need:.6g} to move {d[j]:.6g} in {duration:.6g} s, got {float(np.broadcast_to(a, d.shape)[j]):.6g}")
+        raise VelkinError(f"acceleration: {_joint(j, _names(joint_names, d.size))} needs at least {need:.6g} to move {d[j]:.6g} in {duration:.6g} s, got {float(np.broadcast_to(a, d.shape)[j]):.6g}")
     return duration / 2.0 - np.sqrt(np.maximum(a**2 * duration**2 - 4.0 * a * d, 0.0)) / (2.0 * a)
 
 
 # Durations
+
+
+def _names(joint_names, n):
+    """joint_names as a tuple of n names, or None; another count raises VelkinError."""
+    if joint_names is None:
+        return None
+    names = tuple(str(x) for x in joint_names)
+    if len(names) != n:
+        raise VelkinError(f"joint_names: expected {n} names, one per joint, got {len(names)}: {list(names)}")
+    return names
+
+
+def _joint(j, names):
+    """How an error names joint j: ``joint 'name'``, or ``joint j`` (index from 0) without names."""
+    return f"joint {j}" if names is None else f"joint {names[j]!r}"
 
 
 def _single(coefs, duration):
@@ -242,7 +259,7 @@ def _fit(build, v, a):
     return build(hi)
 
 
-def _timed(build, duration, v, a, start):
+def _timed(build, duration, v, a, start, names=None):
     """build(duration), or with duration None the shortest duration within the limits (module docstring)."""
     if duration is None:
         if np.all(np.isinf(v)) and np.all(np.isinf(a)):
@@ -250,11 +267,11 @@ def _timed(build, duration, v, a, start):
         traj = _fit(build, v, a)
         return _hold(start) if traj is None else traj
     traj = build(positive(duration, "duration"))
-    _check_limits(traj, v, a, lambda: _fit(build, v, a))
+    _check_limits(traj, v, a, lambda: _fit(build, v, a), names)
     return traj
 
 
-def _check_limits(traj, v, a, shortest=None):
+def _check_limits(traj, v, a, shortest=None, names=None):
     """VelkinError naming the joint and the limit when the trajectory exceeds it; ``shortest()`` gives the hint."""
     pv, pa = traj.peaks()
     for peak, limit, what in ((pv, v, "velocity"), (pa, a, "acceleration")):
@@ -263,19 +280,19 @@ def _check_limits(traj, v, a, shortest=None):
             j = int(np.argmax(peak / limit))
             hint = "" if shortest is None else f"; the shortest duration within the limits is {shortest().duration:.6g} s"
             raise VelkinError(
-                f"duration: {traj.duration:.6g} s is too short: joint {j} reaches |{what}| {peak[j]:.6g} > its limit {limit[j]:.6g}{hint}"
+                f"duration: {traj.duration:.6g} s is too short: {_joint(j, names)} reaches |{what}| {peak[j]:.6g} > its limit {limit[j]:.6g}{hint}"
             )
 
 
 # Profiles
 
 
-def _check_boundary(x, limit, field):
+def _check_boundary(x, limit, field, names=None):
     """VelkinError when a boundary velocity or acceleration already exceeds its joint's limit."""
     over = np.abs(x) > limit
     if np.any(over):
         j = int(np.argmax(over))
-        raise VelkinError(f"{field}: joint {j} starts or ends at {x[j]:.6g}, beyond its limit {limit[j]:.6g}")
+        raise VelkinError(f"{field}: {_joint(j, names)} starts or ends at {x[j]:.6g}, beyond its limit {limit[j]:.6g}")
 
 
 def _endpoints(q0, qf):
@@ -283,26 +300,28 @@ def _endpoints(q0, qf):
     return q0, _vector(qf, "qf", q0.size)
 
 
-def cubic(q0, qf, duration=None, qd0=None, qdf=None, velocity_limits=None, acceleration_limits=None):
+def cubic(q0, qf, duration=None, qd0=None, qdf=None, velocity_limits=None, acceleration_limits=None, joint_names=None):
     """Cubic from q0 to qf (Craig sec. 7.3), at rest or with boundary velocities qd0, qdf (n,)."""
     q0, qf = _endpoints(q0, qf)
     n = q0.size
+    names = _names(joint_names, n)
     qd0, qdf = _boundary(qd0, "qd0", n), _boundary(qdf, "qdf", n)
     v, a = _limits(velocity_limits, "velocity_limits", n), _limits(acceleration_limits, "acceleration_limits", n)
-    _check_boundary(qd0, v, "qd0")
-    _check_boundary(qdf, v, "qdf")
-    return _timed(lambda T: _single(cubic_coefficients(q0, qf, T, qd0, qdf), T), duration, v, a, q0)
+    _check_boundary(qd0, v, "qd0", names)
+    _check_boundary(qdf, v, "qdf", names)
+    return _timed(lambda T: _single(cubic_coefficients(q0, qf, T, qd0, qdf), T), duration, v, a, q0, names)
 
 
-def quintic(q0, qf, duration=None, qd0=None, qdf=None, qdd0=None, qddf=None, velocity_limits=None, acceleration_limits=None):
+def quintic(q0, qf, duration=None, qd0=None, qdf=None, qdd0=None, qddf=None, velocity_limits=None, acceleration_limits=None, joint_names=None):
     """Quintic from (q0, qd0, qdd0) to (qf, qdf, qddf) (Craig sec. 7.3, eq. 7.19); boundary rates default to 0."""
     q0, qf = _endpoints(q0, qf)
     n = q0.size
+    names = _names(joint_names, n)
     b = [_boundary(x, f, n) for x, f in ((qd0, "qd0"), (qdf, "qdf"), (qdd0, "qdd0"), (qddf, "qddf"))]
     v, a = _limits(velocity_limits, "velocity_limits", n), _limits(acceleration_limits, "acceleration_limits", n)
     for x, limit, f in zip(b, (v, v, a, a), ("qd0", "qdf", "qdd0", "qddf")):
-        _check_boundary(x, limit, f)
-    return _timed(lambda T: _single(quintic_coefficients(q0, qf, T, *b), T), duration, v, a, q0)
+        _check_boundary(x, limit, f, names)
+    return _timed(lambda T: _single(quintic_coefficients(q0, qf, T, *b), T), duration, v, a, q0, names)
 
 
 def _lspb_pieces(q0, qf, T, tb):
@@ -326,7 +345,7 @@ def _lspb_minimum_time(d, v, a):
     return np.nan_to_num(T), np.nan_to_num(tb)
 
 
-def lspb(q0, qf, duration=None, blend_time=None, acceleration=None, velocity_limits=None, acceleration_limits=None):
+def lspb(q0, qf, duration=None, blend_time=None, acceleration=None, velocity_limits=None, acceleration_limits=None, joint_names=None):
     """Linear segment with parabolic blends (trapezoidal velocity) from rest at q0 to rest at qf (Craig sec. 7.3).
 
     With ``duration``: give ``blend_time`` (0 < t_b <= T/2, the same for all joints) or ``acceleration``
@@ -337,6 +356,7 @@ def lspb(q0, qf, duration=None, blend_time=None, acceleration=None, velocity_lim
     """
     q0, qf = _endpoints(q0, qf)
     n = q0.size
+    names = _names(joint_names, n)
     v, a = _limits(velocity_limits, "velocity_limits", n), _limits(acceleration_limits, "acceleration_limits", n)
     if blend_time is not None and acceleration is not None:
         raise VelkinError("blend_time, acceleration: give one of them, not both")
@@ -351,19 +371,19 @@ def lspb(q0, qf, duration=None, blend_time=None, acceleration=None, velocity_lim
         slowest = int(np.argmax(T_j))
         T, tb = float(T_j[slowest]), np.full(n, tb_j[slowest])
         shared_ok = (d / (tb * (T - tb)) <= a * (1.0 + 1e-12)) & (d / (T - tb) <= v * (1.0 + 1e-12))
-        tb = np.where(shared_ok, tb, lspb_blend_time(q0, qf, T, np.where(np.isinf(a), 1.0, a)))
+        tb = np.where(shared_ok, tb, lspb_blend_time(q0, qf, T, np.where(np.isinf(a), 1.0, a), names))
         return _lspb_pieces(q0, qf, T, tb)
     T = positive(duration, "duration")
     if acceleration is not None:
         acc = _limits(acceleration, "acceleration", n)
-        tb = lspb_blend_time(q0, qf, T, acc)
+        tb = lspb_blend_time(q0, qf, T, acc, names)
     else:
         tb = T / 3.0 if blend_time is None else positive(blend_time, "blend_time")
         if tb > T / 2.0:
             raise VelkinError(f"blend_time: must be <= duration / 2 = {T / 2.0:.6g} s, got {tb:.6g}")
         tb = np.full(n, tb)
     traj = _lspb_pieces(q0, qf, T, tb)
-    _check_limits(traj, v, a)
+    _check_limits(traj, v, a, names=names)
     return traj
 
 
@@ -419,7 +439,7 @@ def spline_via_velocities(points, times, qd0=None, qdf=None):
 _VIA_METHODS = {"heuristic": heuristic_via_velocities, "spline": spline_via_velocities}
 
 
-def via_points(points, times=None, method="heuristic", qd0=None, qdf=None, velocity_limits=None, acceleration_limits=None):
+def via_points(points, times=None, method="heuristic", qd0=None, qdf=None, velocity_limits=None, acceleration_limits=None, joint_names=None):
     """Cubic segments through points (P, n) at ``times`` (P,), from 0, with via velocities by ``method``:
     ``heuristic`` (Craig's rule, continuous velocity) or ``spline`` (continuous acceleration).
 
@@ -430,10 +450,11 @@ def via_points(points, times=None, method="heuristic", qd0=None, qdf=None, veloc
     if method not in _VIA_METHODS:
         raise VelkinError(f"method: {method!r} is not one of {list(_VIA_METHODS)}")
     n = pts.shape[1]
+    names = _names(joint_names, n)
     qd0, qdf = _boundary(qd0, "qd0", n), _boundary(qdf, "qdf", n)
     v, a = _limits(velocity_limits, "velocity_limits", n), _limits(acceleration_limits, "acceleration_limits", n)
-    _check_boundary(qd0, v, "qd0")
-    _check_boundary(qdf, v, "qdf")
+    _check_boundary(qd0, v, "qd0", names)
+    _check_boundary(qdf, v, "qdf", names)
 
     def build(times):
         vel = _VIA_METHODS[method](pts, times, qd0, qdf)
@@ -442,7 +463,7 @@ def via_points(points, times=None, method="heuristic", qd0=None, qdf=None, veloc
 
     if t is not None:
         traj = build(t)
-        _check_limits(traj, v, a)
+        _check_limits(traj, v, a, names=names)
         return traj
     if np.all(np.isinf(v)) and np.all(np.isinf(a)):
         raise VelkinError("times: not given, and no finite velocity_limits or acceleration_limits to derive them from")

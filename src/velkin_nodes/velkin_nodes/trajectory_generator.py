@@ -117,14 +117,14 @@ class TrajectoryGenerator(VelkinNode):
         moving = bool(np.any(qd0 != 0) or np.any(qdd0 != 0))
         try:
             if profile == "cubic":
-                plan = traj.cubic(q0, qf, duration, qd0=qd0, velocity_limits=v, acceleration_limits=a)
+                plan = traj.cubic(q0, qf, duration, qd0=qd0, velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
             elif profile == "quintic" or (profile == "lspb" and moving):
-                plan = traj.quintic(q0, qf, duration, qd0=qd0, qdd0=qdd0, velocity_limits=v, acceleration_limits=a)
+                plan = traj.quintic(q0, qf, duration, qd0=qd0, qdd0=qdd0, velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
             elif profile == "lspb":
-                plan = traj.lspb(q0, qf, duration, velocity_limits=v, acceleration_limits=a)
+                plan = traj.lspb(q0, qf, duration, velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
             else:
                 plan = traj.via_points(np.stack([q0, qf]), None if duration is None else [0.0, duration], method="spline",
-                                       qd0=qd0, velocity_limits=v, acceleration_limits=a)
+                                       qd0=qd0, velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
         except VelkinError as e:
             self.drop("infeasible_goal", f"goal rejected: {e}")
             return
@@ -153,7 +153,7 @@ class TrajectoryGenerator(VelkinNode):
         v, a = self._limits()
         try:
             plan = traj.via_points(path, times, method="spline" if self.p.profile == "spline" else "heuristic", qd0=qd0,
-                                   velocity_limits=v, acceleration_limits=a)
+                                   velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
         except VelkinError as e:
             self.drop("infeasible_goal", f"via points rejected: {e}")
             return

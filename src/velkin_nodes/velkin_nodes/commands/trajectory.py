@@ -59,7 +59,8 @@ def run(args):
         velocity = np.minimum(velocity, model)
     if args.duration is None and np.all(np.isinf(velocity)) and np.all(np.isinf(acceleration)):
         raise VelkinError("--duration: required unless --robot (with velocity limits), --max-velocity or --max-acceleration give limits")
-    traj = PROFILES[args.profile](q0, qf, args.duration, velocity_limits=velocity, acceleration_limits=acceleration)
+    labels = names or [f"q{k + 1}" for k in range(n)]
+    traj = PROFILES[args.profile](q0, qf, args.duration, velocity_limits=velocity, acceleration_limits=acceleration, joint_names=labels)
     t, q, qd, qdd = traj.sample(args.dt)
     if args.json:
         out = {"profile": args.profile, "duration": traj.duration}
@@ -68,7 +69,6 @@ def run(args):
         out.update({"t": t, "positions": q, "velocities": qd, "accelerations": qdd})
         print_json(out)
         return 0
-    labels = names or [f"q{k + 1}" for k in range(n)]
     peak_v, peak_a = traj.peaks()
     print(f"{args.profile}: {traj.duration:.6g} s, {len(t)} samples every {args.dt:g} s; positions (deg):")
     width = max([10] + [len(s) for s in labels])
