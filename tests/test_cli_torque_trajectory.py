@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,6 +40,22 @@ def test_torque_with_gravity_adds_the_gravity_compensation(capsys):
     doc = json.loads(out)
     np.testing.assert_allclose(doc["gravity"], gravity_torques(robot, q), atol=1e-12)
     np.testing.assert_allclose(doc["effort"], joint_torques(robot, q, [0, 0, -5, 0, 0, 0]) + gravity_torques(robot, q), atol=1e-12)
+
+
+def test_torque_gravity_carries_the_gripper_camera_and_sensor_off_the_chain(capsys):
+    # Pinocchio's full-tree gravity, the fingers held at 0 (their mimic joint at its offset), is the oracle
+    import pinocchio as pin
+
+    path = Path(__file__).parents[1] / "src" / "velkin_core" / "test" / "data" / "arm_with_gripper.urdf"
+    q = [0.3, -1.0, 1.2, 0.4, 0.8, -0.5]
+    code, out, err = run_cli(capsys, "torque", "--robot", str(path), "--tip", "tool0", "--q", ",".join(map(str, q)), "--gravity", "--json")
+    assert code == 0, err
+    model = pin.buildModelFromXML(path.read_text())
+    Q = np.zeros(model.nq)
+    rows = [model.joints[model.getJointId(f"j{i}")].idx_q for i in range(1, 7)]
+    Q[rows] = q
+    Q[model.joints[model.getJointId("left_finger_inner_joint")].idx_q] = 0.004
+    np.testing.assert_allclose(json.loads(out)["gravity"], pin.computeGeneralizedGravity(model, model.createData(), Q)[rows], rtol=0, atol=1e-10)
 
 
 def test_torque_table_lists_every_joint(capsys):

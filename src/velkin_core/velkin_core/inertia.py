@@ -9,6 +9,7 @@ dynamics then need only one Inertial per chain link. ``Branches`` keeps the subt
 can be lumped again at other positions (``Robot.with_branch_positions``).
 """
 
+import copy
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -162,8 +163,7 @@ class Branches:
 
     def at(self, positions):
         """These branches, lumped at ``positions`` (a resolved tuple); the cache is shared."""
-        out = object.__new__(Branches)
-        out.__dict__.update(self.__dict__)
+        out = copy.copy(self)
         out.positions = positions
         return out
 
