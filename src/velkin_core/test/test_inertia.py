@@ -158,3 +158,55 @@ def test_a_robot_without_branches_refuses_branch_positions():
     assert robot.with_branch_positions({}) is robot
     with pytest.raises(VelkinError, match="'finger'.*none"):
         robot.with_branch_positions({"finger": 0.0})
+
+
+# --- the URDF's joints off the chain -------------------------------------------------------------
+
+
+def small_tree(branch_joint):
+    """A one-joint chain a -> b -> tip whose link b carries a 2 kg body c by ``branch_joint`` (the XML of joint b -> c)."""
+    body = '<inertial><origin xyz="0 0.1 0"/><mass value="2"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.3"/></inertial>'
+    return (
+        '<robot name="t"><link name="a"/><link name="b"/><link name="tip"/>' f'<link name="c">{body}</link>'
+        '<joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/></joint>'
+        '<joint name="to_tip" type="fixed"><parent link="b"/><child link="tip"/><origin xyz="0.5 0 0"/></joint>'
+        f"{branch_joint}</robot>"
+    )
+
+
+def test_floating_and_planar_joints_off_the_chain_hold_their_body_at_the_origin():
+    fixed = load_robot(small_tree('<joint name="f" type="fixed"><parent link="b"/><child link="c"/><origin xyz="0.2 0 0" rpy="0 0 1"/></joint>'), tip="tip")
+    for jtype in ("floating", "planar"):
+        held = load_robot(small_tree(f'<joint name="f" type="{jtype}"><parent link="b"/><child link="c"/><origin xyz="0.2 0 0" rpy="0 0 1"/></joint>'), tip="tip")
+        assert held.branch_joint_names == ()
+        a, b = held.joints[0].inertial, fixed.joints[0].inertial
+        assert a.mass == b.mass == 2.0
+        np.testing.assert_allclose(a.com, b.com, atol=0)
+        np.testing.assert_allclose(a.inertia, b.inertia, atol=0)
+
+
+@pytest.mark.parametrize(
+    "joints, words",
+    [
+        ('<joint name="g" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 0 0"/></joint>', ["'g'", "axis", "non-zero"]),
+        ('<joint name="g" type="prismatic"><parent link="b"/><child link="c"/><mimic multiplier="2"/></joint>', ["'g'", "<mimic>", "'joint'"]),
+        ('<joint name="g" type="prismatic"><parent link="b"/><child link="c"/><mimic joint="h" multiplier="x"/></joint>', ["'g'", "multiplier"]),
+        (
+            '<joint name="g" type="prismatic"><parent link="b"/><child link="c"/><mimic joint="h"/></joint>'
+            '<link name="d"/><joint name="h" type="prismatic"><parent link="c"/><child link="d"/><mimic joint="g"/></joint>',
+            ["'g'", "'h'", "loop"],
+        ),
+    ],
+)
+def test_malformed_joints_off_the_chain_are_named(joints, words):
+    with pytest.raises(VelkinError) as e:
+        load_robot(small_tree(joints), tip="tip")
+    assert all(w in str(e.value) for w in words), str(e.value)
+
+
+def test_a_mimic_of_a_chain_joint_is_held_at_its_offset():
+    robot = load_robot(small_tree('<joint name="g" type="prismatic"><parent link="b"/><child link="c"/><axis xyz="1 0 0"/>'
+                                  '<mimic joint="j" multiplier="3" offset="0.25"/></joint>'), tip="tip")
+    assert robot.branch_joint_names == ("g",)
+    np.testing.assert_allclose(robot.joints[0].inertial.com, [0.25, 0.1, 0.0], atol=1e-15)
+    np.testing.assert_allclose(robot.with_branch_positions({"g": -0.1}).joints[0].inertial.com, [-0.1, 0.1, 0.0], atol=1e-15)

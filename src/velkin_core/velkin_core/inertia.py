@@ -99,7 +99,8 @@ class Branches:
     """Every body the links of an n-joint chain carry, and the movable joints off the chain they hang from.
 
     ``joint_names``: the movable joints off the chain (base to leaves); ``positions``: the positions (rad or m,
-    in that order) the owning Robot's inertials were lumped at. Immutable; ``at`` shares the cache.
+    in that order) the owning Robot's inertials were lumped at. Immutable but for the cache of lumped Robots,
+    which ``at`` shares.
     """
 
     def __init__(self, n, joints, bodies):
@@ -113,6 +114,7 @@ class Branches:
         self.positions = self.resolve({})
 
     def _check_mimic_loops(self):
+        """VelkinError naming the joints when mimic joints follow each other around a loop (no position would do)."""
         for j in self.joints:
             seen, leader = [j.name], j.mimic
             while leader is not None and leader[0] in self._index:
