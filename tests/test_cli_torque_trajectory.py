@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,6 +40,22 @@ def test_torque_with_gravity_adds_the_gravity_compensation(capsys):
     doc = json.loads(out)
     np.testing.assert_allclose(doc["gravity"], gravity_torques(robot, q), atol=1e-12)
     np.testing.assert_allclose(doc["effort"], joint_torques(robot, q, [0, 0, -5, 0, 0, 0]) + gravity_torques(robot, q), atol=1e-12)
+
+
+def test_torque_gravity_carries_the_gripper_camera_and_sensor_off_the_chain(capsys):
+    # Pinocchio's full-tree gravity, the fingers held at 0 (their mimic joint at its offset), is the oracle
+    import pinocchio as pin
+
+    path = Path(__file__).parents[1] / "src" / "velkin_core" / "test" / "data" / "arm_with_gripper.urdf"
+    q = [0.3, -1.0, 1.2, 0.4, 0.8, -0.5]
+    code, out, err = run_cli(capsys, "torque", "--robot", str(path), "--tip", "tool0", "--q", ",".join(map(str, q)), "--gravity", "--json")
+    assert code == 0, err
+    model = pin.buildModelFromXML(path.read_text())
+    Q = np.zeros(model.nq)
+    rows = [model.joints[model.getJointId(f"j{i}")].idx_q for i in range(1, 7)]
+    Q[rows] = q
+    Q[model.joints[model.getJointId("left_finger_inner_joint")].idx_q] = 0.004
+    np.testing.assert_allclose(json.loads(out)["gravity"], pin.computeGeneralizedGravity(model, model.createData(), Q)[rows], rtol=0, atol=1e-10)
 
 
 def test_torque_table_lists_every_joint(capsys):
@@ -103,6 +120,14 @@ def test_trajectory_lspb_from_limits_with_an_acceleration_limit(capsys):
     code, out, _ = run_cli(capsys, "trajectory", "--q0", "0", "--qf", "90", "--profile", "lspb", "--max-velocity", "30", "--max-acceleration", "60", "--json")
     assert code == 0
     assert json.loads(out)["duration"] == pytest.approx(90 / 30 + 30 / 60, rel=1e-12)
+
+
+def test_trajectory_too_short_names_the_joint(capsys):
+    # UR5e at 180 deg/s: 90 deg on wrist_2_joint in 0.5 s peaks at 270 deg/s
+    code, _, err = run_cli(capsys, "trajectory", "--robot", "ur5e", "--q0", "0,0,0,0,0,0", "--qf", "0,0,0,0,90,0", "--duration", "0.5")
+    assert code == 2 and "too short" in err and "joint 'wrist_2_joint'" in err, err
+    code, _, err = run_cli(capsys, "trajectory", "--q0", "0,0", "--qf", "0,90", "--duration", "0.5", "--max-velocity", "100")
+    assert code == 2 and "joint 'q2'" in err, err  # the table's column name
 
 
 def test_trajectory_table_output(capsys):
