@@ -5,20 +5,53 @@ statics, dynamics, trajectory, cartesian_path, poe, propagation, analytic, jdot,
 holds more, one small function per formula.
 """
 
-from .cartesian_path import straight_line
-from .dynamics import DynamicsWorkspace, gravity_torques, mass_matrix, rnea
-from .errors import VelkinError
-from .kinematics import fk, jacobian, link_poses
-from .loader import load_robot
-from .model import Inertial, Joint, Limits, Robot
-from .poe import screw_axes
-from .recording import RecordingAnalyzer
-from .resolver import Resolver
-from .singularity import SingularityAnalyzer
-from .statics import joint_torques, tip_wrench, transform_wrench
-from .trajectory import Trajectory, cubic, lspb, quintic, via_points
+import importlib
 
-__all__ = [
+# Each entry point and the module that defines it. They load on first use (PEP 562), so that importing
+# one light module (velkin_core.errors, say) does not load numba and every kernel.
+_MODULES = {
+    "VelkinError": "errors",
+    "Robot": "model",
+    "Joint": "model",
+    "Limits": "model",
+    "Inertial": "model",
+    "load_robot": "loader",
+    "fk": "kinematics",
+    "jacobian": "kinematics",
+    "link_poses": "kinematics",
+    "screw_axes": "poe",
+    "SingularityAnalyzer": "singularity",
+    "Resolver": "resolver",
+    "joint_torques": "statics",
+    "tip_wrench": "statics",
+    "transform_wrench": "statics",
+    "DynamicsWorkspace": "dynamics",
+    "rnea": "dynamics",
+    "gravity_torques": "dynamics",
+    "mass_matrix": "dynamics",
+    "Trajectory": "trajectory",
+    "cubic": "trajectory",
+    "quintic": "trajectory",
+    "lspb": "trajectory",
+    "via_points": "trajectory",
+    "straight_line": "cartesian_path",
+    "RecordingAnalyzer": "recording",
+}
+
+
+def __getattr__(name):
+    if name not in _MODULES:
+        raise AttributeError(f"module 'velkin_core' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_MODULES[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(list(globals()) + list(_MODULES))
+
+
+__all__ = [  # noqa: F822 (defined lazily by __getattr__)
     "VelkinError",
     "Robot",
     "Joint",
