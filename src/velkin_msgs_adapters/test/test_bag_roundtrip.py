@@ -138,10 +138,10 @@ def test_mcap_validating_reader_accepts_our_file_and_its_indexes(bag_dir, make_r
                 for log_time, pos in index.records:
                     message = Message.read(ReadDataStream(io.BytesIO(data[pos + 9:])), int.from_bytes(data[pos + 1:pos + 9], "little"))
                     assert data[pos] == 0x05 and (message.channel_id, message.log_time) == (channel_id, log_time)
-            assert len(breakup_chunk(chunk, validate_crc=True)) == sum(
+            assert sum(isinstance(r, Message) for r in breakup_chunk(chunk, validate_crc=True)) == sum(
                 len(_record_at(f, o, MessageIndex).records) for o in ci.message_index_offsets.values())
         (meta,) = [m for m in reader.iter_metadata() if m.name == "rosbag2"]
-        inner = yaml.safe_load(meta.metadata["serialized_metadata"])["rosbag2_bagfile_information"]
+        inner = yaml.safe_load(meta.metadata["serialized_metadata"])  # the mapping itself, as rosbag2 stores it
         assert inner["version"] == 9 and inner["message_count"] == len(written)
 
 

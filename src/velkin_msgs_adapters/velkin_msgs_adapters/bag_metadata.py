@@ -97,6 +97,13 @@ def dump(information):
     return yaml_text({"rosbag2_bagfile_information": information})
 
 
+def serialized_metadata(information):
+    """The ``serialized_metadata`` of an MCAP file's ``rosbag2`` Metadata record: the bag information
+    mapping itself (text starting ``version: 9``), as rosbag2_storage_mcap writes it and its reader
+    expects (it reads ``node["version"]``)."""
+    return yaml_text(information)
+
+
 def write(directory, information):
     """Write ``directory/metadata.yaml`` atomically (a temporary file renamed over it)."""
     path = os.path.join(directory, FILE_NAME)

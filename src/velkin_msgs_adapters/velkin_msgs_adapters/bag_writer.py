@@ -1,18 +1,25 @@
 """BagWriter: rosbag2-compatible (Jazzy) MCAP bag directories, crash-safe and optionally split.
 
 A bag is a directory ``<name>/`` holding ``<name>_0.mcap`` (then ``_1``, ... when split) and, after
-a clean close, ``metadata.yaml``. Messages are kept in an in-memory chunk that is compressed and
-written when it reaches ``chunk_size`` bytes or when its first message is ``chunk_interval``
-seconds old (a background thread sees to the latter while no messages arrive), so a recorder
-killed with SIGKILL loses at most the last ``chunk_interval`` seconds; BagReader recovers the rest.
-Each file also carries rosbag2's ``rosbag2`` metadata record (``serialized_metadata``), which
-``ros2 bag info`` reads from a bare ``.mcap``.
+a clean close, ``metadata.yaml``. Each file is written by the ``mcap`` library's Writer (profile
+``ros2``, chunked, zstd/lz4/no compression); velkin adds what rosbag2 records: the CDR payloads,
+the ``ros2msg`` schema text, each channel's offered QoS and type hash, and at close the per-file
+``rosbag2`` Metadata record (``serialized_metadata``: the file's own bag information, the mapping
+that ``ros2 bag info`` reads from a bare ``.mcap``; ``ROS_DISTRO``), as rosbag2_storage_mcap does.
+
+The open chunk is written (Writer.flush) when it exceeds ``chunk_size`` bytes or when its first
+message is ``chunk_interval`` seconds old (a background thread sees to the latter while no
+messages arrive), so a recorder killed with SIGKILL loses at most the last ``chunk_interval``
+seconds; BagReader recovers the rest and ``velkin bag reindex`` makes such a file whole again.
+With ``fsync=True`` every flush also waits for the disk (os.fsync), so a power loss loses no more.
 """
 
 import os
 import threading
 import time
 
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 from velkin_core.errors import VelkinError
 
 from . import bag_metadata
@@ -20,7 +27,6 @@ from .bag_errors import BagError
 from .cdr_encode import encoder
 from .cdr_types import CdrError
 from .compression import check_name
-from .mcap_file_writer import McapFileWriter
 from .mcap_schema import (
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
@@ -32,14 +38,84 @@ from .mcap_schema import (
     type_hash,
 )
 
+PROFILE = "ros2"
+LIBRARY = "velkin_msgs_adapters (mcap Writer)"
 _RAW = (bytes, bytearray, memoryview)
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "": CompressionType.NONE}
+_MESSAGE_RECORD = 9 + 22  # opcode, length; channel_id, sequence, log_time, publish_time
 
 
 class _Topic:
-    def __init__(self, record, cls, channel_id, schema_id, metadata):
-        self.record, self.cls, self.channel_id, self.schema_id, self.metadata = record, cls, channel_id, schema_id, metadata
+    def __init__(self, record, cls, schema_name, metadata):
+        self.record, self.cls, self.schema_name, self.metadata = record, cls, schema_name, metadata
         self.encode = encoder(cls)
+        self.channel_id = None  # of the current file
         self.sequence = 0
+
+
+class _StorageFile:
+    """One .mcap file being written by mcap's Writer, and the counts rosbag2's records need."""
+
+    def __init__(self, path, compression, chunk_size, fsync):
+        self.path = path
+        self._stream = open(path, "xb")
+        self._writer = McapWriter(self._stream, chunk_size=chunk_size, compression=_COMPRESSION[compression])
+        self._writer.start(profile=PROFILE, library=LIBRARY)
+        self._fsync = fsync
+        self.schema_ids = {}  # type name -> schema id
+        self.count, self.start, self.end, self.first_log_time = 0, 0, 0, None
+        self.channel_counts = {}
+        self.pending_since = None  # time.monotonic() of the oldest message not yet written out
+        self._pending_bytes = 0
+        self.flush()
+
+    @property
+    def size(self):
+        """Bytes written so far plus (about) those of the open chunk."""
+        return self._stream.tell() + self._pending_bytes
+
+    def add_schema(self, type_name, definition):
+        self.schema_ids[type_name] = self._writer.register_schema(type_name, SCHEMA_ENCODING, definition)
+
+    def add_channel(self, topic):
+        topic.channel_id = self._writer.register_channel(
+            topic.record.name, MESSAGE_ENCODING, self.schema_ids[topic.schema_name], topic.metadata)
+
+    def add_message(self, channel_id, sequence, t_ns, data):
+        written = self._stream.tell()
+        self._writer.add_message(channel_id, t_ns, data, t_ns, sequence)
+        if self._stream.tell() != written:  # the Writer closed the chunk (past chunk_size)
+            self.pending_since, self._pending_bytes = None, 0
+        else:
+            if self.pending_since is None:
+                self.pending_since = time.monotonic()
+            self._pending_bytes += _MESSAGE_RECORD + len(data)
+        if self.first_log_time is None:
+            self.first_log_time = self.start = self.end = t_ns
+        self.start, self.end = min(self.start, t_ns), max(self.end, t_ns)
+        self.count += 1
+        self.channel_counts[channel_id] = self.channel_counts.get(channel_id, 0) + 1
+
+    def flush(self):
+        """Write the open chunk with its message indexes and hand the bytes to the OS (and the
+        disk, with fsync)."""
+        self._writer.flush()
+        if self._fsync:
+            os.fsync(self._stream.fileno())
+        self.pending_since, self._pending_bytes = None, 0
+
+    def close(self, serialized_metadata):
+        """Flush, add the ``rosbag2`` Metadata record, then the summary and footer (Writer.finish)."""
+        try:
+            self._writer.flush()
+            self._writer.add_metadata("rosbag2", {"serialized_metadata": serialized_metadata,
+                                                  "ROS_DISTRO": bag_metadata.ROS_DISTRO})
+            self._writer.finish()
+            self._stream.flush()
+            if self._fsync:
+                os.fsync(self._stream.fileno())
+        finally:
+            self._stream.close()
 
 
 def _positive(value, what, kind=float):
@@ -56,11 +132,11 @@ class BagWriter:
     ``compression``: 'zstd', 'lz4' or 'none' (MCAP chunk compression). ``chunk_interval``: the
     longest time (s) a message waits in memory (None: only ``chunk_size`` flushes, for offline
     conversions). ``max_bag_size`` (bytes) and ``max_bag_duration`` (s of log time) start a new
-    file when reached. Thread-safe.
+    file when reached. ``fsync``: also os.fsync each written chunk. Thread-safe.
     """
 
     def __init__(self, path, compression="zstd", chunk_interval=1.0, max_bag_size=None, max_bag_duration=None,
-                 chunk_size=1 << 20):
+                 chunk_size=1 << 20, fsync=False):
         self.path = os.fspath(path)
         self._compression = check_name(compression)
         self._interval = _positive(chunk_interval, "chunk_interval")
@@ -68,12 +144,13 @@ class BagWriter:
         duration = _positive(max_bag_duration, "max_bag_duration")
         self._max_duration_ns = None if duration is None else int(duration * 1e9)
         self._chunk_size = _positive(chunk_size, "chunk_size", int)
+        self._fsync = bool(fsync)
         if os.path.exists(self.path) and (not os.path.isdir(self.path) or os.listdir(self.path)):
             raise BagError("output already exists (choose a new bag directory)", file=self.path)
         os.makedirs(self.path, exist_ok=True)
         self._name = os.path.basename(os.path.normpath(self.path))
         self._topics = {}
-        self._schemas = {}  # type name -> (schema id, definition)
+        self._schemas = {}  # type name -> ros2msg definition
         self._files = []  # FileRecord per file written
         self._file = None
         self._lock = threading.Lock()
@@ -90,29 +167,26 @@ class BagWriter:
 
     def _open_file(self):
         rel = f"{self._name}_{len(self._files)}.mcap"
-        self._file = McapFileWriter(os.path.join(self.path, rel), self._compression)
+        self._file = _StorageFile(os.path.join(self.path, rel), self._compression, self._chunk_size, self._fsync)
         self._files.append(bag_metadata.FileRecord(rel))
-        for type_name, (schema_id, definition) in self._schemas.items():
-            self._file.add_schema(schema_id, type_name, SCHEMA_ENCODING, definition)
-        for name, topic in self._topics.items():
-            self._file.add_channel(topic.channel_id, topic.schema_id, name, MESSAGE_ENCODING, topic.metadata)
+        for type_name, definition in self._schemas.items():
+            self._file.add_schema(type_name, definition)
+        for topic in self._topics.values():
+            self._file.add_channel(topic)
 
     def _close_file(self):
         """Close the current file with its own rosbag2 metadata record (its topics and counts)."""
         f = self._file
-        f.flush_chunk()
-        st = f.stats
         record = self._files[-1]
-        record.start_ns, record.end_ns, record.count = st.start, st.end, st.message_count
+        record.start_ns, record.end_ns, record.count = f.start, f.end, f.count
         topics = [bag_metadata.TopicRecord(name, t.record.type, t.record.qos, t.record.type_hash,
-                                           st.channel_message_counts.get(t.channel_id, 0))
+                                           f.channel_counts.get(t.channel_id, 0))
                   for name, t in self._topics.items()]
-        f.add_metadata("rosbag2", {"serialized_metadata": bag_metadata.dump(bag_metadata.bag_information(topics, [record]))})
-        f.close()
+        f.close(bag_metadata.serialized_metadata(bag_metadata.bag_information(topics, [record])))
 
     def _split_if_due(self, t_ns):
         f = self._file
-        if not f.stats.message_count:
+        if not f.count:
             return
         too_big = self._max_size is not None and f.size >= self._max_size
         too_long = self._max_duration_ns is not None and t_ns - f.first_log_time >= self._max_duration_ns
@@ -128,7 +202,7 @@ class BagWriter:
                 if self._closed or f.pending_since is None or time.monotonic() - f.pending_since < self._interval - period:
                     continue
                 try:
-                    f.flush_chunk()
+                    f.flush()
                 except Exception as e:  # reported to the caller by the next write/close
                     self._error = e
                     return
@@ -168,11 +242,11 @@ class BagWriter:
             if len(self._topics) >= 65535:
                 raise BagError("an MCAP file holds at most 65535 channels", file=self.path, topic=name)
             if type_name not in self._schemas:
-                self._schemas[type_name] = (len(self._schemas) + 1, definition)
-                self._file.add_schema(self._schemas[type_name][0], type_name, SCHEMA_ENCODING, definition)
+                self._schemas[type_name] = definition
+                self._file.add_schema(type_name, definition)
             record = bag_metadata.TopicRecord(name, type_name, profiles, metadata["topic_type_hash"])
-            topic = _Topic(record, cls, len(self._topics) + 1, self._schemas[type_name][0], metadata)
-            self._file.add_channel(topic.channel_id, topic.schema_id, name, MESSAGE_ENCODING, metadata)
+            topic = _Topic(record, cls, type_name, metadata)
+            self._file.add_channel(topic)
             self._topics[name] = topic
 
     def write(self, topic, msg, t_ns):
@@ -201,9 +275,9 @@ class BagWriter:
             f.add_message(entry.channel_id, entry.sequence, t_ns, data)
             entry.sequence = (entry.sequence + 1) & 0xFFFFFFFF
             entry.record.count += 1
-            if f.pending_bytes >= self._chunk_size or (
-                    self._interval is not None and time.monotonic() - f.pending_since >= self._interval):
-                f.flush_chunk()
+            if self._interval is not None and f.pending_since is not None \
+                    and time.monotonic() - f.pending_since >= self._interval:
+                f.flush()
 
     def close(self):
         """Flush, write each file's summary and then metadata.yaml. Safe to call twice."""

@@ -1,4 +1,9 @@
-"""MCAP chunk compression: "zstd", "lz4" (LZ4 frame format) or "" (none). Thread-safe (no shared contexts)."""
+"""MCAP chunk compression: "zstd", "lz4" (LZ4 frame format) or "" (none).
+
+Decompression is bounded by the size the chunk declares: a frame whose header declares another
+content size, or that would produce more, is refused before anything that large is allocated
+(a corrupt frame header would otherwise make the decompressor allocate whatever it claims).
+"""
 
 import lz4.frame
 import zstandard
@@ -6,7 +11,6 @@ import zstandard
 from velkin_core.errors import VelkinError
 
 NAMES = ("zstd", "lz4", "")
-ZSTD_LEVEL = 3
 
 
 def check_name(name):
@@ -17,12 +21,9 @@ def check_name(name):
     return value
 
 
-def compress(name, data):
-    if name == "zstd":
-        return zstandard.compress(data, ZSTD_LEVEL)
-    if name == "lz4":
-        return lz4.frame.compress(data)
-    return bytes(data)
+def _check_declared(name, declared, size):
+    if declared and declared != size:
+        raise ValueError(f"{name} frame header declares {declared} bytes, the chunk {size}")
 
 
 def decompress(name, data, size):
@@ -31,9 +32,11 @@ def decompress(name, data, size):
         return bytes(data)
     try:
         if name == "zstd":
-            return zstandard.decompress(data, max_output_size=size)
+            _check_declared(name, zstandard.get_frame_parameters(data).content_size, size)
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
         if name == "lz4":
-            return lz4.frame.decompress(data)
+            _check_declared(name, lz4.frame.get_frame_info(data)["content_size"], size)
+            return lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
     except (zstandard.ZstdError, RuntimeError) as e:
         raise ValueError(f"{name} decompression failed: {e}") from None
     raise ValueError(f"unknown chunk compression {name!r} (supported: zstd, lz4, none)")

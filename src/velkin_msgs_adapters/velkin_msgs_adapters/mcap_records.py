@@ -1,9 +1,10 @@
-"""MCAP record layouts (https://mcap.dev/spec, major version 0): encoding and parsing.
+"""MCAP record layouts (https://mcap.dev/spec, major version 0), parsed for velkin's reader.
 
 Every record is ``<opcode u8><content length u64><content>``, little-endian; a String is a uint32
 byte length then UTF-8, a Map a uint32 byte length then key/value pairs, Bytes in Schema a uint32
 length, the records of a Chunk a uint64 length. Parsers take a record's content and raise
-McapFormatError when it is too short or inconsistent.
+McapFormatError when it is too short or inconsistent. (Files are written by the mcap library's
+Writer; see bag_writer.)
 """
 
 import struct
@@ -12,7 +13,6 @@ from enum import IntEnum
 
 MAGIC = b"\x89MCAP0\r\n"
 RECORD_HEADER = struct.Struct("<BQ")
-MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, length, channel_id, sequence, log_time, publish_time
 MESSAGE_FIELDS = struct.Struct("<HIQQ")
 CHUNK_FIELDS = struct.Struct("<QQQI")  # message_start_time, message_end_time, uncompressed_size, crc
 FOOTER_CONTENT = struct.Struct("<QQI")
@@ -39,86 +39,6 @@ class Op(IntEnum):
 
 class McapFormatError(ValueError):
     """A record whose content does not match its layout."""
-
-
-# --- encoding -------------------------------------------------------------------------------------
-
-
-def record(op, content):
-    """One whole record."""
-    return RECORD_HEADER.pack(op, len(content)) + content
-
-
-def string(s):
-    b = s.encode("utf-8")
-    return struct.pack("<I", len(b)) + b
-
-
-def string_map(d):
-    body = b"".join(string(k) + string(v) for k, v in d.items())
-    return struct.pack("<I", len(body)) + body
-
-
-def u16_u64_map(d):
-    body = b"".join(struct.pack("<HQ", k, v) for k, v in sorted(d.items()))
-    return struct.pack("<I", len(body)) + body
-
-
-def header(profile, library):
-    return record(Op.HEADER, string(profile) + string(library))
-
-
-def schema(schema_id, name, encoding, data):
-    return record(Op.SCHEMA, struct.pack("<H", schema_id) + string(name) + string(encoding)
-                  + struct.pack("<I", len(data)) + data)
-
-
-def channel(channel_id, schema_id, topic, message_encoding, metadata):
-    return record(Op.CHANNEL, struct.pack("<HH", channel_id, schema_id) + string(topic)
-                  + string(message_encoding) + string_map(metadata))
-
-
-def chunk(start, end, uncompressed_size, crc, compression, records):
-    return record(Op.CHUNK, CHUNK_FIELDS.pack(start, end, uncompressed_size, crc) + string(compression)
-                  + struct.pack("<Q", len(records)) + records)
-
-
-def message_index(channel_id, entries):
-    """``entries``: bytes of (log_time u64, offset u64) pairs."""
-    return record(Op.MESSAGE_INDEX, struct.pack("<HI", channel_id, len(entries)) + entries)
-
-
-def chunk_index(ci):
-    return record(Op.CHUNK_INDEX, struct.pack("<QQQQ", ci.start, ci.end, ci.offset, ci.length)
-                  + u16_u64_map(ci.message_index_offsets) + struct.pack("<Q", ci.message_index_length)
-                  + string(ci.compression) + struct.pack("<QQ", ci.compressed_size, ci.uncompressed_size))
-
-
-def statistics(st):
-    return record(Op.STATISTICS, struct.pack("<QHIIIIQQ", st.message_count, st.schema_count, st.channel_count,
-                                             st.attachment_count, st.metadata_count, st.chunk_count,
-                                             st.start, st.end) + u16_u64_map(st.channel_message_counts))
-
-
-def metadata(name, values):
-    return record(Op.METADATA, string(name) + string_map(values))
-
-
-def metadata_index(offset, length, name):
-    return record(Op.METADATA_INDEX, struct.pack("<QQ", offset, length) + string(name))
-
-
-def summary_offset(group_op, start, length):
-    return record(Op.SUMMARY_OFFSET, struct.pack("<BQQ", group_op, start, length))
-
-
-def data_end(crc):
-    return record(Op.DATA_END, struct.pack("<I", crc))
-
-
-def footer_prefix(summary_start, summary_offset_start):
-    """The footer up to (not including) its summary_crc, which covers these bytes too."""
-    return RECORD_HEADER.pack(Op.FOOTER, FOOTER_CONTENT.size) + struct.pack("<QQ", summary_start, summary_offset_start)
 
 
 # --- parsing --------------------------------------------------------------------------------------
