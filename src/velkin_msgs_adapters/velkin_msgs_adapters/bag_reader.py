@@ -22,6 +22,7 @@ from . import bag_metadata
 from .bag_errors import BagError
 from .cdr_decode import decoder
 from .cdr_types import CdrError
+from .embedded_types import schema_decoder
 from .joint_state_fast import decode_joint_states
 from .mcap_file_reader import McapFile, Skipped
 from .mcap_schema import MESSAGE_ENCODING, message_class
@@ -78,6 +79,11 @@ class BagReader:
         self.start_ns = min((s.start for s in with_messages), default=None)
         self.end_ns = max((s.end for s in with_messages), default=None)
         self.message_count = sum(s.message_count for s in with_messages)
+        empty = [r for r in self.recovered if not r.complete and not r.messages]
+        if not self.message_count and empty:
+            self.close()
+            raise BagError(f"no complete chunk before byte {empty[0].file_bytes} of {empty[0].file} "
+                           f"(nothing is recoverable; the scan stopped: {empty[0].stopped_by})", file=self.path)
         self._decoders = {}
 
     def _storage_files(self):
@@ -162,11 +168,20 @@ class BagReader:
                     result = decoder(message_class(schema.name))
                 except VelkinError as e:
                     result = str(e)
+                    if schema.encoding == "ros2msg":  # not installed: decode from the embedded text
+                        try:
+                            result = schema_decoder(schema.name, schema.data.decode("utf-8", "replace"))
+                        except VelkinError as e2:
+                            result = f"{e}, and {e2}"
             self._decoders[key] = result if callable(result) else BagError(result, file=f.path, topic=channel.topic)
         return self._decoders[key]
 
     def messages(self, topics=None, start_ns=None, end_ns=None, skip_errors=False):
-        """Yield (topic, log time ns, rclpy message) in file order; start_ns <= log time < end_ns."""
+        """Yield (topic, log time ns, message) in file order; start_ns <= log time < end_ns.
+
+        Messages are rclpy messages; those of types not installed are decoded from the schema the
+        file embeds, into rosbags message dataclasses (same field names).
+        """
         undecodable = {}
         for f, block in self._blocks(topics, start_ns, end_ns, skip_errors):
             buf = block.buf

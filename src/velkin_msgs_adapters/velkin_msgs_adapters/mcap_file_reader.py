@@ -206,7 +206,27 @@ class McapFile:
         for ci in indexes:
             offsets = ci.message_index_offsets
             self._chunks[ci.offset] = _ChunkInfo(ci.offset + ci.length, set(offsets) or None, offsets)
+        if self._unregistered():  # rosbag2's noRepeatedChannels / noRepeatedSchemas: only in the chunks
+            if not self._chunks:
+                self._find_chunks()
+            self._register_from_chunks()
         return ""
+
+    def _find_chunks(self):
+        """Note the chunks of the data section (no chunk indexes), reading record headers only."""
+        pos = self.data_start
+        try:
+            while pos < self.data_end:
+                op, length, end = self._extent(pos, self.data_end)
+                if op == Op.DATA_END:
+                    return
+                if op == Op.CHUNK:
+                    self._chunks[pos] = _ChunkInfo(end, None, {})
+                elif op in (Op.SCHEMA, Op.CHANNEL):
+                    self._register(op, self._read(pos + RECORD_HEADER.size, length))
+                pos = end
+        except (_Corrupt, McapFormatError):
+            return  # blocks() reports it when it gets there
 
     # --- scan ------------------------------------------------------------------------------------
 
@@ -242,17 +262,25 @@ class McapFile:
                 stopped_by = f"{e} at offset {pos}"
                 break
             pos = end
-        if any(c not in self.channels for c in counts):
+        if self._unregistered():
             self._register_from_chunks()
         st.message_count = sum(counts.values())
         st.start, st.end = lo or 0, hi or 0
         self.data_end = pos
         self.recovery = Recovery(self.path, reason, st.message_count, pos, self.size, complete, stopped_by)
 
+    def _unregistered(self):
+        """Whether a channel with messages, or the schema of a known channel, has no record yet."""
+        return (any(c not in self.channels for c in self.statistics.channel_message_counts)
+                or any(c.schema_id and c.schema_id not in self.schemas for c in self.channels.values()))
+
     def _register_from_chunks(self):
-        """Walk every chunk for Schema/Channel records (some writers put a channel's record in a
-        chunk that holds none of its messages, which message-index counting does not open)."""
-        for offset, info in self._chunks.items():
+        """Walk chunks for Schema/Channel records until every channel with messages and its schema
+        is known (writers may put a channel's record only in a chunk, even one that holds none of
+        its messages, which message-index counting does not open)."""
+        for offset, info in sorted(self._chunks.items()):
+            if not self._unregistered():
+                return
             try:
                 for _ in self._chunk_messages(offset, self._chunk_header(offset, info.end - offset - RECORD_HEADER.size)):
                     pass
