@@ -5,7 +5,9 @@ yaml.hpp). MCAP chunk compression is internal to the storage file, so compressio
 compression_mode stay empty, as rosbag2 writes them for MCAP's own compression.
 """
 
+import glob
 import os
+import re
 from dataclasses import dataclass
 
 import yaml
@@ -139,4 +141,23 @@ def storage_files(directory):
         if found is None:
             raise BagError(f"listed storage file {rel!r} does not exist", file=path)
         files.append(found)
+    return files
+
+
+def storage_file_order(path):
+    """Sort key of a bag's storage files: the split index of ``<name>_<k>.mcap``, then the name."""
+    m = re.search(r"_(\d+)\.mcap$", path)
+    return (int(m.group(1)) if m else -1, path)
+
+
+def mcap_files(path):
+    """The .mcap files of a bag directory in split order (whatever metadata.yaml says), or [path]."""
+    path = os.fspath(path)
+    if os.path.isfile(path):
+        return [path]
+    if not os.path.isdir(path):
+        raise BagError("no such bag directory or file", file=path)
+    files = sorted(glob.glob(os.path.join(glob.escape(path), "*.mcap")), key=storage_file_order)
+    if not files:
+        raise BagError("neither metadata.yaml nor any .mcap file in the directory", file=path)
     return files

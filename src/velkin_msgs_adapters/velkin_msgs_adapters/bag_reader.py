@@ -10,9 +10,7 @@ file, topic and offset.
 into numpy arrays (joint_state_fast), for analyses of long recordings.
 """
 
-import glob
 import os
-import re
 from typing import NamedTuple
 
 import numpy as np
@@ -44,11 +42,6 @@ def _where(block, k):
     if block.in_chunk:
         return f"{block.origin} (chunk; message record at byte {block.records[k]} of its uncompressed data)"
     return block.origin
-
-
-def _split_index(path):
-    m = re.search(r"_(\d+)\.mcap$", path)
-    return (int(m.group(1)) if m else -1, path)
 
 
 class BagReader:
@@ -87,16 +80,15 @@ class BagReader:
         self._decoders = {}
 
     def _storage_files(self):
-        if os.path.isfile(self.path):
-            return [self.path]
-        if not os.path.isdir(self.path):
-            raise BagError("no such bag directory or file", file=self.path)
-        if os.path.isfile(os.path.join(self.path, bag_metadata.FILE_NAME)):
+        if os.path.isdir(self.path) and os.path.isfile(os.path.join(self.path, bag_metadata.FILE_NAME)):
             return bag_metadata.storage_files(self.path)
-        files = sorted(glob.glob(os.path.join(glob.escape(self.path), "*.mcap")), key=_split_index)
-        if not files:
-            raise BagError("neither metadata.yaml nor any .mcap file in the directory", file=self.path)
-        return files  # a recording that was not closed: no metadata.yaml yet
+        return bag_metadata.mcap_files(self.path)  # a file, or a recording that was not closed (no metadata.yaml)
+
+    @property
+    def files(self):
+        """The open storage files (McapFile: path, size, profile, library, schemas, channels,
+        statistics, recovery), in order."""
+        return list(self._files)
 
     def close(self):
         for f in self._files:

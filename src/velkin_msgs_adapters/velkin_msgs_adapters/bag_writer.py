@@ -53,8 +53,9 @@ class _Topic:
         self.sequence = 0
 
 
-class _StorageFile:
-    """One .mcap file being written by mcap's Writer, and the counts rosbag2's records need."""
+class StorageFile:
+    """One .mcap file written by mcap's Writer as rosbag2 lays it out, and the counts rosbag2's
+    records need. Not thread-safe (BagWriter serialises access)."""
 
     def __init__(self, path, compression, chunk_size, fsync):
         self.path = path
@@ -74,16 +75,17 @@ class _StorageFile:
         """Bytes written so far plus (about) those of the open chunk."""
         return self._stream.tell() + self._pending_bytes
 
-    def add_schema(self, type_name, definition):
-        self.schema_ids[type_name] = self._writer.register_schema(type_name, SCHEMA_ENCODING, definition)
+    def add_schema(self, type_name, definition, encoding=SCHEMA_ENCODING):
+        self.schema_ids[type_name] = self._writer.register_schema(type_name, encoding, definition)
 
-    def add_channel(self, topic):
-        topic.channel_id = self._writer.register_channel(
-            topic.record.name, MESSAGE_ENCODING, self.schema_ids[topic.schema_name], topic.metadata)
+    def add_channel(self, topic, type_name, metadata, message_encoding=MESSAGE_ENCODING):
+        """The channel id of a new topic of an added schema's type."""
+        return self._writer.register_channel(topic, message_encoding, self.schema_ids[type_name], metadata)
 
-    def add_message(self, channel_id, sequence, t_ns, data):
+    def add_message(self, channel_id, sequence, t_ns, data, publish_ns=None):
+        """A message logged at ``t_ns`` (published then too unless ``publish_ns`` says otherwise)."""
         written = self._stream.tell()
-        self._writer.add_message(channel_id, t_ns, data, t_ns, sequence)
+        self._writer.add_message(channel_id, t_ns, data, t_ns if publish_ns is None else publish_ns, sequence)
         if self._stream.tell() != written:  # the Writer closed the chunk (past chunk_size)
             self.pending_since, self._pending_bytes = None, 0
         else:
@@ -167,12 +169,12 @@ class BagWriter:
 
     def _open_file(self):
         rel = f"{self._name}_{len(self._files)}.mcap"
-        self._file = _StorageFile(os.path.join(self.path, rel), self._compression, self._chunk_size, self._fsync)
+        self._file = StorageFile(os.path.join(self.path, rel), self._compression, self._chunk_size, self._fsync)
         self._files.append(bag_metadata.FileRecord(rel))
         for type_name, definition in self._schemas.items():
             self._file.add_schema(type_name, definition)
         for topic in self._topics.values():
-            self._file.add_channel(topic)
+            topic.channel_id = self._file.add_channel(topic.record.name, topic.schema_name, topic.metadata)
 
     def _close_file(self):
         """Close the current file with its own rosbag2 metadata record (its topics and counts)."""
@@ -246,7 +248,7 @@ class BagWriter:
                 self._file.add_schema(type_name, definition)
             record = bag_metadata.TopicRecord(name, type_name, profiles, metadata["topic_type_hash"])
             topic = _Topic(record, cls, type_name, metadata)
-            self._file.add_channel(topic)
+            topic.channel_id = self._file.add_channel(name, type_name, topic.metadata)
             self._topics[name] = topic
 
     def write(self, topic, msg, t_ns):

@@ -11,7 +11,7 @@ import sys
 
 from velkin_core.errors import VelkinError
 
-COMMANDS = ("jacobian", "resolve", "torque", "trajectory", "analyze", "teleop", "demo")
+COMMANDS = ("jacobian", "resolve", "torque", "trajectory", "analyze", "teleop", "demo", "bag")
 
 _NEGATIVE_VALUE = re.compile(r"^-[\d.]")
 
