@@ -88,6 +88,9 @@ class StorageFile:
         self._writer.add_message(channel_id, t_ns, data, t_ns if publish_ns is None else publish_ns, sequence)
         if self._stream.tell() != written:  # the Writer closed the chunk (past chunk_size)
             self.pending_since, self._pending_bytes = None, 0
+            if self._fsync:
+                self._stream.flush()
+                os.fsync(self._stream.fileno())
         else:
             if self.pending_since is None:
                 self.pending_since = time.monotonic()

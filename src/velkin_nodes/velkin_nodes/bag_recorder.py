@@ -1,7 +1,7 @@
 """bag_recorder: record topics to a rosbag2-compatible MCAP bag (the adapters' BagWriter), no rosbag2 needed.
 
 Parameters: ``topics`` (empty = every topic it discovers), ``exclude``, ``output`` (bag directory), ``max_bag_size``
-(bytes, 0 = one file), ``compression``, ``discovery_period``. Topics are found by polling the graph; each is
+(bytes, 0 = one file), ``compression``, ``discovery_period``, ``fsync``. Topics are found by polling the graph; each is
 subscribed raw (CDR bytes are written as they arrive, stamped with the node clock at receipt, as ros2 bag
 record does), with a QoS that matches its publishers (reliable / transient local only when all of them are).
 SIGINT / SIGTERM end the spin and close the bag cleanly (summary, statistics, metadata.yaml).
@@ -45,12 +45,14 @@ class BagRecorder(VelkinNode):
         self.declare("max_bag_size", 0, "split the bag into a new .mcap file past this many bytes; 0 = never", range=(0, 2**62), read_only=True)
         self.declare("compression", "zstd", "chunk compression", choices=("zstd", "lz4", "none"), read_only=True)
         self.declare("discovery_period", 0.5, "how often the graph is polled for new topics (s)", range=(0.01, 60.0))
+        self.declare("fsync", False, "fsync each chunk written (every 1 s): a power loss then loses at most 1 s", read_only=True)
         self.start_model()
         from velkin_msgs_adapters.bag_writer import BagWriter
 
         self.output = self.p.output or default_output()
         # BagWriter refuses an existing non-empty directory (BagError, a VelkinError: exit status 2).
-        self.writer = BagWriter(self.output, compression=self.p.compression, max_bag_size=self.p.max_bag_size or None)
+        self.writer = BagWriter(self.output, compression=self.p.compression, max_bag_size=self.p.max_bag_size or None,
+                                fsync=self.p.fsync)
         self.subscriptions_by_topic = {}
         self.message_counts = {}
         self._closed = False
