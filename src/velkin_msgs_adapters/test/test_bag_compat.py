@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 
 from velkin_msgs_adapters.bag_errors import BagError
 from velkin_msgs_adapters.bag_reader import BagReader, read_joint_states
+from velkin_msgs_adapters.bag_reindex import reindex
 from velkin_msgs_adapters.bag_writer import BagWriter
 from velkin_msgs_adapters.cdr_encode import encoder
 from velkin_msgs_adapters.mcap_schema import message_definition
@@ -81,8 +82,9 @@ def test_the_rosbag2_record_has_the_structure_rosbags_and_rosbag2_write(tmp_path
     assert total == len(msgs)
 
 
-@pytest.mark.parametrize("mode", [CompressionMode.NONE, CompressionMode.STORAGE])
-def test_we_read_rosbags_bags_in_each_mcap_compression_mode(tmp_path, make_joint_states, mode):
+@pytest.mark.parametrize("mode", [CompressionMode.NONE, CompressionMode.STORAGE, CompressionMode.FILE,
+                                  CompressionMode.MESSAGE])
+def test_we_read_rosbags_bags_in_each_compression_mode(tmp_path, make_joint_states, mode):
     msgs, q, stamps = make_joint_states(200)
     path = tmp_path / "rosbags"
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
@@ -92,8 +94,36 @@ def test_we_read_rosbags_bags_in_each_mcap_compression_mode(tmp_path, make_joint
         for m, t in zip(msgs, stamps):
             writer.write(conn, int(t), rosbags_cdr(m))
     with BagReader(path) as bag:
+        assert bag.topics == {"/joint_states": (JS, 200)}
         assert [m for _, _, m in bag.messages()] == msgs
+        assert [t for _, t, _ in bag.raw_messages(start_ns=int(stamps[5]), end_ns=int(stamps[9]))] == stamps[5:9].tolist()
     np.testing.assert_array_equal(read_joint_states(path)["q"], q)
+    if mode in (CompressionMode.FILE, CompressionMode.MESSAGE):
+        with pytest.raises(BagError, match="file or message compression mode is not supported"):
+            reindex(path)
+
+
+def test_a_corrupt_message_of_a_message_compressed_bag_is_skipped(tmp_path, make_joint_states):
+    msgs, _, stamps = make_joint_states(50)
+    path = tmp_path / "rosbags"
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+    with writer:
+        conn = writer.add_connection("/joint_states", JS, typestore=TYPESTORE)
+        for m, t in zip(msgs, stamps):
+            writer.write(conn, int(t), rosbags_cdr(m))
+    (mcap_file,) = path.glob("*.mcap")
+    raw = bytearray(mcap_file.read_bytes())
+    frame = -1
+    for _ in range(8):  # the zstd frame of message 7 (the chunks are not compressed)
+        frame = raw.index(b"\x28\xb5\x2f\xfd", frame + 1)
+    raw[frame + 4:frame + 12] = b"\xff" * 8
+    mcap_file.write_bytes(bytes(raw))
+    with BagReader(path) as bag:
+        with pytest.raises(BagError, match="zstd decompression of the message failed"):
+            list(bag.messages())
+        got = [m for _, _, m in bag.messages(skip_errors=True)]
+        assert got == msgs[:7] + msgs[8:] and bag.skipped_messages == 1
 
 
 def write_with_mcap_library(path, msgs, stamps, **options):

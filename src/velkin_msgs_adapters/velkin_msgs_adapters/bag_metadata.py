@@ -116,7 +116,9 @@ def write(directory, information):
 
 
 def storage_files(directory):
-    """Paths of the storage files a bag directory's metadata.yaml lists (must exist and be MCAP)."""
+    """(paths of the storage files a bag directory's metadata.yaml lists, which must exist and be
+    MCAP; compression mode: '' for none or MCAP chunk compression, 'file' or 'message' for
+    rosbag2's zstd compression of whole files or of each message)."""
     path = os.path.join(directory, FILE_NAME)
     try:
         with open(path, encoding="utf-8") as f:
@@ -131,9 +133,12 @@ def storage_files(directory):
             raise BagError(f"missing field {key!r}", file=path)
     if info["storage_identifier"] != STORAGE_IDENTIFIER:
         raise BagError(f"storage_identifier is {info['storage_identifier']!r}; only 'mcap' bags are supported", file=path)
-    if info.get("compression_mode") not in (None, "", "none", "NONE"):
-        raise BagError(f"compression_mode {info['compression_mode']!r} (whole-file or per-message) is not supported; "
-                       "MCAP chunk compression is", file=path)
+    mode = str(info.get("compression_mode") or "").lower()
+    mode = "" if mode == "none" else mode
+    if mode not in ("", "file", "message"):
+        raise BagError(f"compression_mode {info['compression_mode']!r}: expected '', 'file' or 'message'", file=path)
+    if mode and info.get("compression_format") != "zstd":
+        raise BagError(f"compression_format {info.get('compression_format')!r}: only 'zstd' is supported", file=path)
     files = []
     for rel in info["relative_file_paths"]:
         candidates = [os.path.join(directory, rel), os.path.join(directory, os.path.basename(rel))]
@@ -141,7 +146,7 @@ def storage_files(directory):
         if found is None:
             raise BagError(f"listed storage file {rel!r} does not exist", file=path)
         files.append(found)
-    return files
+    return files, mode
 
 
 def storage_file_order(path):

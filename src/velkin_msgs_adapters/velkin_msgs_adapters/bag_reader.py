@@ -22,7 +22,8 @@ from .cdr_decode import decoder
 from .cdr_types import CdrError
 from .embedded_types import schema_decoder
 from .joint_state_fast import decode_joint_states
-from .mcap_file_reader import McapFile, Skipped
+from .compression import decompress_message
+from .mcap_file_reader import Block, McapFile, Skipped
 from .mcap_schema import MESSAGE_ENCODING, message_class
 from .time import NS_PER_S
 
@@ -53,7 +54,9 @@ class BagReader:
         self.path = os.fspath(path)
         self._files = []
         try:
-            for f in self._storage_files():
+            files, mode = self._storage_files()
+            self._compressed_messages = mode == "message"  # rosbag2's per-message zstd
+            for f in files:
                 self._files.append(McapFile(f))
         except BaseException:
             self.close()
@@ -80,9 +83,11 @@ class BagReader:
         self._decoders = {}
 
     def _storage_files(self):
+        """(storage files, compression mode of metadata.yaml: '', 'file' or 'message')."""
         if os.path.isdir(self.path) and os.path.isfile(os.path.join(self.path, bag_metadata.FILE_NAME)):
             return bag_metadata.storage_files(self.path)
-        return bag_metadata.mcap_files(self.path)  # a file, or a recording that was not closed (no metadata.yaml)
+        # a file, or a recording that was not closed (no metadata.yaml)
+        return bag_metadata.mcap_files(self.path), ""
 
     @property
     def files(self):
@@ -122,7 +127,28 @@ class BagReader:
             if ids is not None and not ids:
                 continue
             for block in f.blocks(ids, start_ns, end_ns, skip_errors, self.skipped.append):
-                yield f, block
+                yield f, (self._decompressed(f, block, skip_errors) if self._compressed_messages else block)
+
+    def _decompressed(self, f, block, skip_errors):
+        """The block with each payload zstd-decompressed (rosbag2's per-message compression)."""
+        out = Block(bytearray(), block.origin, block.in_chunk)
+        for k, (s, e) in enumerate(zip(block.starts, block.ends)):
+            try:
+                payload = decompress_message(block.buf[s:e])
+            except ValueError as err:
+                error = BagError(str(err), file=f.path, offset=_where(block, k))
+                if not skip_errors:
+                    raise error from None
+                self.skipped.append(Skipped(f.path, error.offset, None, 1, error.what))
+                continue
+            out.channels.append(block.channels[k])
+            out.times.append(block.times[k])
+            out.records.append(block.records[k])
+            out.starts.append(len(out.buf))
+            out.buf += payload
+            out.ends.append(len(out.buf))
+        out.buf = bytes(out.buf)
+        return out
 
     def _channel(self, f, block, k, skip_errors):
         """The Channel of message k, or None after recording a skip."""

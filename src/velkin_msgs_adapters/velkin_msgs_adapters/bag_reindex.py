@@ -110,6 +110,9 @@ def reindex(path, compression="zstd", progress=None):
     ``metadata.yaml`` is then written (atomically) from the files' summaries.
     """
     path = os.fspath(path)
+    if os.path.isfile(os.path.join(path, bag_metadata.FILE_NAME)) and bag_metadata.storage_files(path)[1]:
+        raise BagError("reindexing bags in rosbag2's file or message compression mode is not supported "
+                       "(their files are complete; velkin reads them as they are)", file=path)
     files = bag_metadata.mcap_files(path)
     results, topics, records = [], {}, []
     for file in files:

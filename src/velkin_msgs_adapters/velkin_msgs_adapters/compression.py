@@ -1,4 +1,5 @@
-"""MCAP chunk compression: "zstd", "lz4" (LZ4 frame format) or "" (none).
+"""MCAP chunk compression: "zstd", "lz4" (LZ4 frame format) or "" (none); and the zstd of
+rosbag2's per-message and per-file compression modes (read only).
 
 Decompression is bounded by the size the chunk declares: a frame whose header declares another
 content size, or that would produce more, is refused before anything that large is allocated
@@ -24,6 +25,24 @@ def check_name(name):
 def _check_declared(name, declared, size):
     if declared and declared != size:
         raise ValueError(f"{name} frame header declares {declared} bytes, the chunk {size}")
+
+
+def decompress_message(data):
+    """A message payload of a bag in rosbag2's per-message compression mode (one zstd frame each),
+    decompressed as a stream (a corrupt frame header cannot make it allocate what it claims)."""
+    try:
+        return zstandard.ZstdDecompressor().stream_reader(bytes(data)).read()
+    except zstandard.ZstdError as e:
+        raise ValueError(f"zstd decompression of the message failed: {e}") from None
+
+
+def decompress_file(src, dst):
+    """Decompress a whole zstd-compressed storage file (rosbag2's file compression mode) from the
+    open file ``src`` into the open file ``dst``, streaming."""
+    try:
+        zstandard.ZstdDecompressor().copy_stream(src, dst)
+    except zstandard.ZstdError as e:
+        raise ValueError(f"zstd decompression of the file failed: {e}") from None
 
 
 def decompress(name, data, size):

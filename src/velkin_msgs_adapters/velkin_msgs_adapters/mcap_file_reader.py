@@ -17,6 +17,7 @@ next indexed chunk.
 
 import bisect
 import os
+import tempfile
 import zlib
 from dataclasses import dataclass, field
 
@@ -24,12 +25,13 @@ import numpy as np
 
 from . import mcap_records as rec
 from .bag_errors import BagError
-from .compression import decompress
+from .compression import decompress, decompress_file
 from .mcap_records import MAGIC, MESSAGE_FIELDS, RECORD_HEADER, McapFormatError, Op
 
 _MESSAGE_PREFIX = MESSAGE_FIELDS.size  # channel_id, sequence, log_time, publish_time
 _CHUNK_HEAD = rec.CHUNK_FIELDS.size + 4  # fixed fields and the compression string's length
 _NO_FOOTER = "no footer (file truncated or still being written)"
+ZSTD_FILE_SUFFIX = ".mcap.zstd"  # a storage file compressed whole (rosbag2's compression_mode 'file')
 
 
 @dataclass
@@ -103,6 +105,14 @@ class McapFile:
         except OSError as e:
             raise BagError(f"cannot open: {e.strerror}", file=self.path) from None
         try:
+            if self.path.endswith(ZSTD_FILE_SUFFIX):  # rosbag2's file compression: read a decompressed copy
+                compressed, self._f = self._f, tempfile.TemporaryFile()
+                try:
+                    decompress_file(compressed, self._f)
+                except ValueError as e:
+                    raise BagError(str(e), file=self.path) from None
+                finally:
+                    compressed.close()
             self._open()
         except BaseException:
             self._f.close()
