@@ -135,3 +135,28 @@ def test_a_sigkilled_recorder_bag_opens_in_rosbags_after_reindex(tmp_path, ros_d
     with AnyReader([output], default_typestore=TYPESTORE) as reader:
         values = [int(reader.deserialize(raw, c.msgtype).data) for c, _, raw in reader.messages() if c.topic == "/counter"]
     assert len(values) == len(recovered) and values == sorted(values)
+
+
+def test_analyze_goes_on_past_a_corrupt_zstd_frame(capsys, tmp_path):
+    from mcap.reader import make_reader
+
+    from velkin_msgs_adapters.bag_writer import BagWriter
+
+    bag = tmp_path / "bag"
+    with BagReader(SAMPLE) as sample, BagWriter(bag, chunk_interval=None, chunk_size=4000) as out:
+        out.add_topic("/joint_states", "sensor_msgs/msg/JointState")
+        for topic, t, msg in sample.messages("/joint_states"):
+            out.write(topic, msg, t)
+    (mcap_file,) = bag.glob("*.mcap")
+    with open(mcap_file, "rb") as f:
+        bad = make_reader(f).get_summary().chunk_indexes[3]
+    raw = bytearray(mcap_file.read_bytes())
+    frame = bad.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4 + len("zstd") + 8
+    assert raw[frame:frame + 4] == b"\x28\xb5\x2f\xfd"
+    raw[frame + 4:frame + 12] = b"\xff" * 8  # 8 bytes flipped in the frame header
+    mcap_file.write_bytes(bytes(raw))
+    code, out, err = velkin(capsys, "analyze", str(bag), "--robot", "ur5e", "--json", "--quiet")
+    assert code == 0, err
+    info = json.loads(out)
+    assert 0 < info["skipped_messages"] < 300 and info["samples"] == 300 - info["skipped_messages"]
+    assert f"offset {bad.chunk_start_offset}: chunk: zstd decompression failed" in info["skipped"][0]
