@@ -3,8 +3,8 @@
 Work: N sensor_msgs/JointState messages of a 6-joint arm (names, positions, velocities, efforts)
 in a zstd-chunked rosbag2 MCAP bag.
 
-- write: message objects -> bag (ours: BagWriter.write(rclpy msg); rosbags: serialize_cdr +
-  Writer.write of its own message objects);
+- write: message objects -> bag (ours: BagWriter.write(rclpy msg), i.e. velkin's CDR encoder +
+  mcap's Writer; rosbags: serialize_cdr + Writer.write of its own message objects);
 - read: bag -> message objects (ours: BagReader.messages(); rosbags: AnyReader.messages() +
   deserialize), both reading the same bag;
 - fast path: bag -> numpy arrays t, q, qdot, effort (ours: read_joint_states; baseline: rosbags

@@ -126,3 +126,20 @@ def test_fsync_after_every_written_chunk(bag_dir, make_joint_states, monkeypatch
     write_bag(bag_dir.parent / "no_fsync", msgs)
     assert calls == []
     assert len(raw_messages(bag_dir)) == 300
+
+
+def test_a_single_truncated_file_is_repaired_in_place(bag_dir, tmp_path, make_joint_states):
+    msgs, _, _ = make_joint_states(300)
+    write_bag(bag_dir, msgs)
+    (mcap_file,) = bag_dir.glob("*.mcap")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(mcap_file.read_bytes()[:len(mcap_file.read_bytes()) // 2])
+    recovered = raw_messages(cut)
+    (result,) = reindex(cut)
+    assert result.rewritten and result.backup == str(cut) + ".orig" and result.messages == len(recovered)
+    assert raw_messages(cut) == recovered and not (tmp_path / "metadata.yaml").exists()
+    with open(cut, "rb") as f:
+        assert make_reader(f, validate_crcs=True).get_summary().statistics.message_count == len(recovered)
+    with pytest.raises(BagError, match="cut.mcap.orig exists"):  # a second repair never overwrites the backup
+        cut.write_bytes(open(str(cut) + ".orig", "rb").read())
+        reindex(cut)
