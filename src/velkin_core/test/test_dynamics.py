@@ -20,13 +20,14 @@ from velkin_core.dynamics import (
     coriolis_torques,
     gravity_torques,
     mass_matrix,
+    require_inertia,
     rnea,
-    rnea_craig,
 )
 from velkin_core.jdot import jacobian_dot
+from velkin_core.kinematics import cross
 from velkin_core.propagation import link_twists
 from velkin_core.robots.builtins import BUILTINS
-from velkin_core.statics import joint_torques
+from velkin_core.statics import joint_frame_transforms, joint_torques
 
 WITH_INERTIA = ("planar2r", "puma560", "ur5e", "panda")
 ROBOTS = {name: load_robot(name) for name in WITH_INERTIA}
@@ -97,6 +98,59 @@ def inertial_random_robot(random_robot, seed):
         A = rng.normal(size=(3, 3))
         joints.append(dataclasses.replace(j, inertial=Inertial(rng.uniform(0.2, 3.0), rng.uniform(-0.3, 0.3, 3), A @ A.T * 0.05)))
     return type(robot)(robot.name, joints, tool=robot.tool)
+
+
+def rnea_craig(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, frame="base"):
+    """Craig's iterative Newton-Euler algorithm (Craig sec. 6.5, eqs. 6.45-6.53), one link at a time: tau (n,).
+
+    Frames are the joint frames J_i of ``statics.joint_frame_transforms`` (Craig's link frames:
+    origin on joint axis i, which is z_i = ``joints[i].axis``); R, P: rotation and origin of J_i in
+    J_{i-1}. Outward, in J_i: w_i = R^T w_{i-1} + qd_i z_i, w_dot_i = R^T w_dot_{i-1} + R^T w_{i-1} x qd_i z_i
+    + qdd_i z_i, v_dot_i = R^T (w_dot_{i-1} x P + w_{i-1} x (w_{i-1} x P) + v_dot_{i-1}) (+ 2 w_i x d_dot_i z_i
+    + d_ddot_i z_i, prismatic), v_dot_c = w_dot x P_c + w x (w x P_c) + v_dot, F = m v_dot_c,
+    N = I w_dot + w x I w. Inward: f_i = R f_{i+1} + F_i, n_i = N_i + R n_{i+1} + P_c x F_i + P x R f_{i+1},
+    tau_i = n_i . z_i (f_i . z_i, prismatic). The test oracle for ``rnea``; one configuration only.
+    """
+    require_inertia(robot)
+    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+    T = joint_frame_transforms(robot, q)
+    w, wd, vd = np.zeros(3), np.zeros(3), -np.asarray(gravity, dtype=float)
+    forces, moments = [], []
+    for i, joint in enumerate(robot.joints):
+        R, P, z = T[i, :3, :3], T[i, :3, 3], joint.axis
+        RB, pB = joint.offset[:3, :3], joint.offset[:3, 3]
+        com = RB @ joint.inertial.com + pB  # in J_i
+        inertia = RB @ joint.inertial.inertia @ RB.T
+        vd = R.T @ (cross(wd, P) + cross(w, cross(w, P)) + vd)
+        if robot.is_revolute[i]:
+            w_prev = R.T @ w
+            w = w_prev + qd[i] * z
+            wd = R.T @ wd + cross(w_prev, qd[i] * z) + qdd[i] * z
+        else:
+            w, wd = R.T @ w, R.T @ wd
+            vd = vd + 2.0 * cross(w, qd[i] * z) + qdd[i] * z
+        vc = cross(wd, com) + cross(w, cross(w, com)) + vd
+        forces.append(joint.inertial.mass * vc)
+        moments.append(inertia @ wd + cross(w, inertia @ w))
+    if wrench is None:
+        tip = np.zeros(6)
+    else:
+        tip = np.asarray(wrench, dtype=float)
+        if frame == "base":
+            R_0t = np.linalg.multi_dot(list(T))[:3, :3]
+            tip = np.concatenate([R_0t.T @ tip[:3], R_0t.T @ tip[3:]])
+    f, n = tip[:3], tip[3:]  # f_{n+1}, n_{n+1}: at the tool origin, tool axes
+    tau = np.empty(robot.n)
+    for i in reversed(range(robot.n)):
+        joint = robot.joints[i]
+        RB, pB = joint.offset[:3, :3], joint.offset[:3, 3]
+        com = RB @ joint.inertial.com + pB
+        R, P = T[i + 1, :3, :3], T[i + 1, :3, 3]  # J_{i+1} in J_i (the tool for the last link)
+        Rf = R @ f
+        n = moments[i] + R @ n + cross(com, forces[i]) + cross(P, Rf)
+        f = Rf + forces[i]
+        tau[i] = n @ joint.axis if robot.is_revolute[i] else f @ joint.axis
+    return tau
 
 
 @pytest.mark.parametrize("name", WITH_INERTIA)

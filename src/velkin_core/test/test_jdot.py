@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from velkin_core import VelkinError, fk, jacobian, load_robot
-from velkin_core.jdot import jacobian_dot, jacobian_dot_space, lie_bracket
+from velkin_core.jdot import jacobian_dot
 from velkin_core.kinematics import FRAMES
+from velkin_core.rigid_body import motion_cross_into
 from velkin_core.robots.builtins import BUILTINS
 from velkin_core.se3 import skew
 
@@ -22,6 +23,13 @@ def assert_relative(actual, expected, rtol=1e-6):
     """|actual - expected| < rtol max|expected| per configuration (floor 1e-3: a J_dot may be exactly zero)."""
     scale = np.maximum(np.abs(expected).max(axis=(-2, -1), keepdims=True), 1e-3)
     assert np.all(np.abs(actual - expected) < rtol * scale), np.abs(actual - expected).max()
+
+
+def lie_bracket(V, W):
+    """ad_V W by the compiled kernel the J_dot columns use (rigid_body.motion_cross_into)."""
+    out = np.zeros(6)
+    motion_cross_into(V, W, 1.0, out)
+    return out
 
 
 def se3_matrix(V):
@@ -92,7 +100,7 @@ def test_lie_bracket_is_the_matrix_commutator():
 def test_the_first_column_of_the_space_jacobian_is_constant():
     robot = load_robot("ur5e")
     q, qd = RNG.uniform(-2, 2, robot.n), RNG.normal(size=robot.n)
-    dJs = jacobian_dot_space(jacobian(robot, q, frame="space"), qd)
+    dJs = jacobian_dot(robot, q, qd, frame="space")
     np.testing.assert_array_equal(dJs[:, 0], 0.0)
     assert np.abs(dJs[:, 1:]).max() > 0.1
 

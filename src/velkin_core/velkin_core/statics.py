@@ -13,7 +13,8 @@ import numpy as np
 
 from .checks import finite_vector
 from .errors import VelkinError
-from .kinematics import FRAMES, fk, jacobian
+from .kinematics import FRAMES, fk, frame_code, jacobian, reference_target
+from .rigid_body import joint_torques_batch, joint_torques_into
 from .resolver import DAMPING_EPSILON, DAMPING_LAMBDA_MAX, adaptive_damping, damped_gains
 from .se3 import inv_transform, rotate_twist, se3_exp, wrench_transform
 from .singularity import force_ellipsoid, manipulability, rank_tolerance
@@ -31,9 +32,17 @@ def _check_frame(frame, allowed=FRAMES):
 
 def joint_torques(robot, q, wrench, frame="base"):
     """tau = J^T F, (n,) or (N, n) for q (n,) or (N, n): joint torques balancing the wrench F the end effector exerts,
-    F in ``frame``."""
-    _check_frame(frame)
-    return np.swapaxes(jacobian(robot, q, frame=frame), -1, -2) @ check_wrench(wrench)
+    F in ``frame`` (compiled: ``rigid_body.joint_torques_into``, the tool Jacobian of ``chain.jacobian_into``)."""
+    code = frame_code(frame)
+    q = np.ascontiguousarray(robot.check_q(q))
+    F = check_wrench(wrench)
+    link, target = reference_target(robot)
+    tau = np.empty(q.shape)
+    if q.ndim == 1:
+        joint_torques_into(robot.chain, q, link, target, code, F, np.empty((robot.n + 1, 3, 4)), np.empty((6, robot.n)), tau)
+    else:
+        joint_torques_batch(robot.chain, q, link, target, code, F, tau)
+    return tau
 
 
 def tip_wrench(robot, q, tau, frame="base", damping="auto", epsilon=DAMPING_EPSILON, lambda_max=DAMPING_LAMBDA_MAX):
