@@ -6,7 +6,7 @@ import pytest
 from velkin_core import VelkinError, fk, jacobian, load_robot
 from velkin_core.jdot import jacobian_dot
 from velkin_core.kinematics import FRAMES
-from velkin_core.rigid_body import motion_cross_into
+from velkin_core.rigid_body import motion_cross
 from velkin_core.robots.builtins import BUILTINS
 from velkin_core.se3 import skew
 
@@ -26,10 +26,8 @@ def assert_relative(actual, expected, rtol=1e-6):
 
 
 def lie_bracket(V, W):
-    """ad_V W by the compiled kernel the J_dot columns use (rigid_body.motion_cross_into)."""
-    out = np.zeros(6)
-    motion_cross_into(V, W, 1.0, out)
-    return out
+    """ad_V W by the compiled kernel the J_dot columns use (rigid_body.motion_cross)."""
+    return np.array(motion_cross(V, W))
 
 
 def se3_matrix(V):

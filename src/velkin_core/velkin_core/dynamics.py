@@ -56,9 +56,12 @@ def pack_inertias(robot):
 class DynamicsWorkspace:
     """The per-robot constants and buffers of the dynamics (Pinocchio's Data): build once, pass to every hot call.
 
-    Holds the packed inertias (``bodies``), the scratch of the kernels and their compiled entry points
-    for one configuration; the functions of this module return new arrays, so results are never
-    overwritten. Like Pinocchio's Data, a workspace serves one thread at a time.
+    Holds the packed inertias (``bodies``), the boundary conditions of the recursions (``boundary``:
+    the default gravity, the tool transform, no tip wrench), the kernels' scratch and their compiled
+    entry points for one configuration. The module's functions given this workspace return new
+    arrays; its own methods ``rnea``, ``gravity_torques`` and ``mass_matrix`` (default gravity, no tip
+    wrench) return the workspace's buffers, overwritten by the next call, as Pinocchio's Data does.
+    Like Pinocchio's Data, a workspace serves one thread at a time.
     Raises VelkinError (``require_inertia``) if a link has no inertial parameters.
     """
 
@@ -66,17 +69,50 @@ class DynamicsWorkspace:
         require_inertia(robot)
         self.robot = robot
         n = robot.n
+        self.shape = (n,)
         self.bodies = pack_inertias(robot)
-        self.tool = np.ascontiguousarray(robot.tool[:3])
-        self.gravity = np.array(GRAVITY)  # GRAVITY, writable, for the compiled entry points
-        self.zeros = np.zeros(n)  # q_ddot = 0, q_dot = 0
-        self.no_gravity, self.no_wrench = np.zeros(3), np.zeros(6)
+        self.boundary = np.zeros(1, dtype=rigid_body.BOUNDARY_DTYPE)
+        self.boundary["gravity"], self.boundary["tool"], self.boundary["frame"] = GRAVITY, robot.tool[:3], BASE
+        self.still = self.boundary.copy()  # no gravity: the Coriolis and centrifugal torques alone (neither is written to)
+        self.still["gravity"] = 0.0
+        self.zeros = np.zeros(n)  # q_ddot = 0
         self.buffers = rigid_body.scratch(n)  # poses (n + 1, 3, 4), work (4, n + 1, 6), mats (4, 6, 6)
-        poses, work, mats = self.buffers
-        vec, v3, v6, chain, bodies = any_layout(self.zeros), any_layout(self.no_gravity), any_layout(self.no_wrench), robot.chain, self.bodies
-        self.rnea_into = specialization(rigid_body.rnea_into, chain, bodies, vec, vec, vec, v3, v6, BASE, self.tool, poses, work, self.zeros)
-        self.gravity_into = specialization(rigid_body.gravity_into, chain, bodies, vec, v3, poses, work, self.zeros)
-        self.mass_matrix_into = specialization(rigid_body.mass_matrix_into, chain, bodies, vec, poses, work, mats, np.zeros((n, n)))
+        self.poses, self.work, self.mats = poses, work, mats = self.buffers
+        self.tau, self.M = np.zeros(n), np.zeros((n, n))
+        vec, chain, bodies = any_layout(self.zeros), robot.chain, self.bodies
+        self.rnea_into = specialization(rigid_body.rnea_into, chain, bodies, vec, vec, vec, self.boundary, poses, work, self.tau)
+        self.gravity_into = specialization(rigid_body.gravity_into, chain, bodies, vec, self.boundary, poses, work, self.tau)
+        self.mass_matrix_into = specialization(rigid_body.mass_matrix_into, chain, bodies, vec, poses, work, mats, self.M)
+
+    def rnea(self, q, qd, qdd):
+        """tau (n,) of ``rnea`` at the default gravity without a tip wrench, into the workspace's buffer ``tau``."""
+        if (type(q) is type(qd) is type(qdd) is np.ndarray and q.dtype is qd.dtype is qdd.dtype is _FLOAT
+                and self.rnea_into(self.robot.chain, self.bodies, q, qd, qdd, self.boundary, self.poses, self.work, self.tau)):
+            return self.tau  # the kernel checked the lengths and values
+        self.tau[:] = rnea(self.robot, q, qd, qdd, workspace=self)  # converts, or raises naming the field
+        return self.tau
+
+    def gravity_torques(self, q):
+        """g(q) (n,) of ``gravity_torques`` at the default gravity, into the workspace's buffer ``tau``."""
+        if type(q) is np.ndarray and q.dtype is _FLOAT and self.gravity_into(self.robot.chain, self.bodies, q, self.boundary, self.poses, self.work, self.tau):
+            return self.tau
+        self.tau[:] = gravity_torques(self.robot, q, workspace=self)
+        return self.tau
+
+    def mass_matrix(self, q):
+        """M(q) (n, n) of ``mass_matrix``, into the workspace's buffer ``M``."""
+        if type(q) is np.ndarray and q.dtype is _FLOAT and self.mass_matrix_into(self.robot.chain, self.bodies, q, self.poses, self.work, self.mats, self.M):
+            return self.M
+        self.M[:] = mass_matrix(self.robot, q, workspace=self)
+        return self.M
+
+
+def _ready(ws, *vectors):
+    """True if every vector can go to a compiled entry point as it is: a float ndarray (n,) (the kernels check the values)."""
+    for x in vectors:
+        if type(x) is not np.ndarray or x.dtype is not _FLOAT or x.shape != ws.shape:
+            return False
+    return True
 
 
 _WORKSPACES = weakref.WeakKeyDictionary()  # robot -> its DynamicsWorkspace, for calls without one
@@ -84,19 +120,14 @@ _WORKSPACES = weakref.WeakKeyDictionary()  # robot -> its DynamicsWorkspace, for
 
 def _workspace(robot, workspace):
     """(workspace, buffers): the caller's workspace and its buffers, or this robot's shared one with fresh buffers (thread-safe)."""
-    if workspace is None:
-        workspace = _WORKSPACES.get(robot)
-        if workspace is None:
-            workspace = _WORKSPACES[robot] = DynamicsWorkspace(robot)
-        return workspace, rigid_body.scratch(robot.n)
-    if workspace.robot is not robot:
+    if workspace is not None and workspace.robot is robot:
+        return workspace, workspace.buffers
+    if workspace is not None:
         raise VelkinError(f"workspace: built for robot {workspace.robot.name!r}, not for {robot.name!r}")
-    return workspace, workspace.buffers
-
-
-def _one(x, n):
-    """True if x can go to a compiled entry point as it is: a float ndarray (n,) (the kernel checks the values)."""
-    return type(x) is np.ndarray and x.dtype is _FLOAT and x.shape == (n,)
+    workspace = _WORKSPACES.get(robot)
+    if workspace is None:
+        workspace = _WORKSPACES[robot] = DynamicsWorkspace(robot)
+    return workspace, rigid_body.scratch(robot.n)
 
 
 def _states(robot, q, *rates):
@@ -110,38 +141,36 @@ def _states(robot, q, *rates):
     return out
 
 
-def _gravity(ws, gravity):
-    if gravity is GRAVITY:
-        return ws.gravity
-    g = np.array(gravity, dtype=float)
-    if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise VelkinError(f"gravity: expected a finite 3-vector in the base frame, got {gravity!r}")
-    return g
+def _boundary(ws, gravity, wrench=None, frame="base"):
+    """The boundary record of a call: the workspace's own for the default gravity and no wrench, else a new one."""
+    if gravity is GRAVITY and wrench is None:
+        return ws.boundary
+    boundary = ws.boundary.copy()
+    if gravity is not GRAVITY:
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise VelkinError(f"gravity: expected a finite 3-vector in the base frame, got {gravity!r}")
+        boundary["gravity"] = g
+    if wrench is not None:
+        boundary["wrench"] = check_wrench(wrench)
+        if frame not in _WRENCH_FRAMES:
+            raise VelkinError(f"frame: {frame!r} is not one of {list(_WRENCH_FRAMES)}")
+        boundary["frame"] = _WRENCH_FRAMES[frame]
+    return boundary
 
 
-def _tip(ws, wrench, frame):
-    """(wrench (6,), frame code) of the tip wrench; no wrench is a zero one."""
-    if wrench is None:
-        return ws.no_wrench, BASE
-    F = check_wrench(wrench)
-    if frame not in _WRENCH_FRAMES:
-        raise VelkinError(f"frame: {frame!r} is not one of {list(_WRENCH_FRAMES)}")
-    return F, _WRENCH_FRAMES[frame]
-
-
-def _rnea(robot, ws, buffers, q, qd, qdd, g, F, code):
+def _rnea(robot, ws, buffers, q, qd, qdd, boundary):
     """tau of ``rigid_body.rnea_into`` (one configuration: the compiled entry point) or of ``rnea_batch``."""
-    n = robot.n
-    if _one(q, n) and _one(qd, n) and _one(qdd, n):
-        tau = np.empty(n)
-        if ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, g, F, code, ws.tool, buffers[0], buffers[1], tau):
+    if _ready(ws, q, qd, qdd):
+        tau = np.empty(ws.shape)
+        if ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau):
             return tau
     q, qd, qdd = _states(robot, q, (qd, "qd"), (qdd, "qdd"))
     tau = np.empty(q.shape)
     if q.ndim == 1:
-        rigid_body.rnea_into(robot.chain, ws.bodies, q, qd, qdd, g, F, code, ws.tool, buffers[0], buffers[1], tau)
+        rigid_body.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau)
     else:
-        rigid_body.rnea_batch(robot.chain, ws.bodies, q, qd, qdd, g, F, code, ws.tool, tau)
+        rigid_body.rnea_batch(robot.chain, ws.bodies, q, qd, qdd, boundary, tau)
     return tau
 
 
@@ -155,9 +184,7 @@ def rnea(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, frame="base", workspac
     ``DynamicsWorkspace`` of this robot.
     """
     ws, buffers = _workspace(robot, workspace)
-    g = _gravity(ws, gravity)
-    F, code = _tip(ws, wrench, frame)
-    return _rnea(robot, ws, buffers, q, qd, qdd, g, F, code)
+    return _rnea(robot, ws, buffers, q, qd, qdd, _boundary(ws, gravity, wrench, frame))
 
 
 def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
@@ -166,17 +193,17 @@ def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
     RNEA at rest, tau_i = S_i . sum_{j>=i} [-m_j gravity; c_j x (-m_j gravity)] (``rigid_body.gravity_into``).
     """
     ws, buffers = _workspace(robot, workspace)
-    g = _gravity(ws, gravity)
-    if _one(q, robot.n):
-        tau = np.empty(robot.n)
-        if ws.gravity_into(robot.chain, ws.bodies, q, g, buffers[0], buffers[1], tau):
+    boundary = _boundary(ws, gravity)
+    if _ready(ws, q):
+        tau = np.empty(ws.shape)
+        if ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], buffers[1], tau):
             return tau
     q = np.ascontiguousarray(robot.check_q(q))
     tau = np.empty(q.shape)
     if q.ndim == 1:
-        rigid_body.gravity_into(robot.chain, ws.bodies, q, g, buffers[0], buffers[1], tau)
+        rigid_body.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], buffers[1], tau)
     else:
-        rigid_body.gravity_batch(robot.chain, ws.bodies, q, g, tau)
+        rigid_body.gravity_batch(robot.chain, ws.bodies, q, boundary, tau)
     return tau
 
 
@@ -185,7 +212,7 @@ def coriolis_torques(robot, q, qd, workspace=None):
     ws, buffers = _workspace(robot, workspace)
     q = robot.check_q(q)
     qdd = ws.zeros if q.ndim == 1 else np.zeros(q.shape)
-    return _rnea(robot, ws, buffers, q, qd, qdd, ws.no_gravity, ws.no_wrench, BASE)
+    return _rnea(robot, ws, buffers, q, qd, qdd, ws.still)
 
 
 def mass_matrix(robot, q, workspace=None):
@@ -196,7 +223,7 @@ def mass_matrix(robot, q, workspace=None):
     """
     ws, buffers = _workspace(robot, workspace)
     n = robot.n
-    if _one(q, n):
+    if _ready(ws, q):
         M = np.empty((n, n))
         if ws.mass_matrix_into(robot.chain, ws.bodies, q, *buffers, M):
             return M

@@ -21,6 +21,10 @@ from .jit import kernel
 #: Inertial parameters of one link: mass (kg), centre of mass c (m) and inertia I_c about it (kg m^2), link frame.
 INERTIA_DTYPE = np.dtype([("mass", "f8"), ("com", "f8", 3), ("inertia", "f8", (3, 3))], align=True)
 
+#: The boundary conditions of the recursions (one record): the base's gravity (m/s^2, base frame), the tool's
+#: fixed transform T_n,tool (3, 4), the tip wrench [f; n] the tool exerts (N, N m) and its frame code (BASE or TOOL).
+BOUNDARY_DTYPE = np.dtype([("gravity", "f8", 3), ("tool", "f8", (3, 4)), ("wrench", "f8", 6), ("frame", "i8")], align=True)
+
 #: ``work`` rows: joint screws S_i, link twists V_i, spatial accelerations A_i (or S_dot_i), net forces F_i.
 SCREW, TWIST, ACCEL, FORCE = 0, 1, 2, 3
 
@@ -64,65 +68,110 @@ def screws_into(chain, poses, count, S):
 
 
 @kernel
-def motion_cross_into(V, M, scale, out):
-    """out += scale (V x M) for motions V = [v; w], M = [v_M; w_M]: [w x v_M + v x w_M; w x w_M]
+def row(X, i):
+    """Row i of a (k, 6) array as a 6-tuple."""
+    return (X[i, 0], X[i, 1], X[i, 2], X[i, 3], X[i, 4], X[i, 5])
+
+
+@kernel
+def add_scaled(X, Y, y):
+    """X + y Y for 6-vectors (tuples or arrays), as a tuple."""
+    return (X[0] + y * Y[0], X[1] + y * Y[1], X[2] + y * Y[2], X[3] + y * Y[3], X[4] + y * Y[4], X[5] + y * Y[5])
+
+
+@kernel
+def motion_cross(V, M):
+    """V x M for motions V = [v; w], M = [v_M; w_M]: [w x v_M + v x w_M; w x w_M], a 6-tuple
     (crm(V) M, Featherstone 2008 eq. 2.31; Lynch & Park's ad_V M, sec. 8.2)."""
     w = (V[3], V[4], V[5])
     a, b, c = cross(w, (M[0], M[1], M[2])), cross((V[0], V[1], V[2]), (M[3], M[4], M[5])), cross(w, (M[3], M[4], M[5]))
-    for r in range(3):
-        out[r] += scale * (a[r] + b[r])
-        out[3 + r] += scale * c[r]
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], c[0], c[1], c[2])
 
 
 @kernel
-def force_cross_into(V, h, out):
-    """out = V x* h for a motion V = [v; w] and a force h = [f; n]: [w x f; w x n + v x f] (crf(V) h, Featherstone 2008 eq. 2.32)."""
+def force_cross(V, h):
+    """V x* h for a motion V = [v; w] and a force h = [f; n]: [w x f; w x n + v x f], a 6-tuple (crf(V) h, Featherstone 2008 eq. 2.32)."""
     w, f = (V[3], V[4], V[5]), (h[0], h[1], h[2])
     a, b, c = cross(w, f), cross(w, (h[3], h[4], h[5])), cross((V[0], V[1], V[2]), f)
-    for r in range(3):
-        out[r] = a[r]
-        out[3 + r] = b[r] + c[r]
+    return (a[0], a[1], a[2], b[0] + c[0], b[1] + c[1], b[2] + c[2])
 
 
 @kernel
-def inertia_times(body, P, V):
-    """Phi V: momentum [p; L] (6-tuple, base origin, base axes) of a link with inertia ``body`` at pose P = T_0i moving with V.
-
-    In link coordinates (Featherstone 2008 eqs. 2.62-2.63): w' = R^T w, v' = R^T (v + w x o) (the
-    velocity at the link origin o), p' = m (v' + w' x c), L' = I_c w' + c x p'; back in the base:
-    p = R p', L = R L' + o x p.
-    """
-    o = (P[0, 3], P[1, 3], P[2, 3])
-    wo = cross((V[3], V[4], V[5]), o)
-    w = rotate_back(P, (V[3], V[4], V[5]))
-    v = rotate_back(P, (V[0] + wo[0], V[1] + wo[1], V[2] + wo[2]))
-    m, c, I = body.mass, body.com, body.inertia
-    wc = cross(w, c)
-    p = (m * (v[0] + wc[0]), m * (v[1] + wc[1]), m * (v[2] + wc[2]))
-    cp = cross(c, p)
-    L = (
-        I[0, 0] * w[0] + I[0, 1] * w[1] + I[0, 2] * w[2] + cp[0],
-        I[1, 0] * w[0] + I[1, 1] * w[1] + I[1, 2] * w[2] + cp[1],
-        I[2, 0] * w[0] + I[2, 1] * w[1] + I[2, 2] * w[2] + cp[2],
+def matrix_times(I, x):
+    """I x for a 3x3 array I and a 3-vector x, as a tuple."""
+    return (
+        I[0, 0] * x[0] + I[0, 1] * x[1] + I[0, 2] * x[2],
+        I[1, 0] * x[0] + I[1, 1] * x[1] + I[1, 2] * x[2],
+        I[2, 0] * x[0] + I[2, 1] * x[1] + I[2, 2] * x[2],
     )
-    pb, Lb = rotate(P, p), rotate(P, L)
-    op = cross(o, pb)
-    return (pb[0], pb[1], pb[2], Lb[0] + op[0], Lb[1] + op[1], Lb[2] + op[2])
+
+
+@kernel
+def com_in_base(body, P):
+    """The centre of mass c = R c_i + o of a link at pose P = T_0i = [R | o], base frame."""
+    Rc = rotate(P, body.com)
+    return (Rc[0] + P[0, 3], Rc[1] + P[1, 3], Rc[2] + P[2, 3])
+
+
+@kernel
+def body_in_base(body, P):
+    """(m, c, I) of a link at pose P = T_0i = [R | o]: mass, centre of mass (``com_in_base``) and the inertia about
+    it in base axes, I = R I_i R^T (Featherstone 2008 sec. 2.13), as the tuple (xx, xy, xz, yy, yz, zz).
+
+    Column s of R I_i R^T is R I_i r_s, r_s = row s of R.
+    """
+    x = rotate(P, matrix_times(body.inertia, (P[0, 0], P[0, 1], P[0, 2])))
+    y = rotate(P, matrix_times(body.inertia, (P[1, 0], P[1, 1], P[1, 2])))
+    z = rotate(P, matrix_times(body.inertia, (P[2, 0], P[2, 1], P[2, 2])))
+    return body.mass, com_in_base(body, P), (x[0], x[1], x[2], y[1], y[2], z[2])
+
+
+@kernel
+def inertia_times(m, c, I, V):
+    """Phi V: the momentum [p; L] (6-tuple, base origin, base axes) of a body (m, c, I of ``body_in_base``) moving with V = [v; w].
+
+    p = m (v + w x c) (the velocity of the centre of mass), L = I w + c x p (Featherstone 2008 eq. 2.63).
+    """
+    w = (V[3], V[4], V[5])
+    wc = cross(w, c)
+    p = (m * (V[0] + wc[0]), m * (V[1] + wc[1]), m * (V[2] + wc[2]))
+    cp = cross(c, p)
+    return (
+        p[0], p[1], p[2],
+        I[0] * w[0] + I[1] * w[1] + I[2] * w[2] + cp[0],
+        I[1] * w[0] + I[3] * w[1] + I[4] * w[2] + cp[1],
+        I[2] * w[0] + I[4] * w[1] + I[5] * w[2] + cp[2],
+    )
 
 
 @kernel
 def spatial_inertia_into(body, P, Phi):
-    """Phi (6, 6) of a link in base coordinates: column k = Phi e_k (``inertia_times``), Featherstone 2008 eq. 2.63."""
-    for k in range(6):
-        unit = (1.0 if k == 0 else 0.0, 1.0 if k == 1 else 0.0, 1.0 if k == 2 else 0.0,
-                1.0 if k == 3 else 0.0, 1.0 if k == 4 else 0.0, 1.0 if k == 5 else 0.0)
-        column = inertia_times(body, P, unit)
-        for r in range(6):
-            Phi[r, k] = column[r]
+    """Phi (6, 6) of a link in base coordinates about the base origin (Featherstone 2008 eq. 2.63, rows [f; n]):
+    [[m 1, -[h]], [[h], I + m (|c|^2 1 - c c^T)]] with h = m c (``body_in_base``: m, c, I)."""
+    m, c, I = body_in_base(body, P)
+    h = (m * c[0], m * c[1], m * c[2])
+    cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+    Phi[0:3, 0:3] = 0.0
+    Phi[3:6, 3:6] = 0.0
+    for r in range(3):
+        Phi[r, r] = m
+        Phi[3 + r, 3 + r] = m * cc
+    Phi[0, 3], Phi[0, 4], Phi[0, 5] = 0.0, h[2], -h[1]  # -[h]
+    Phi[1, 3], Phi[1, 4], Phi[1, 5] = -h[2], 0.0, h[0]
+    Phi[2, 3], Phi[2, 4], Phi[2, 5] = h[1], -h[0], 0.0
+    for r in range(3):
+        for k in range(3):
+            Phi[3 + r, k] = -Phi[r, 3 + k]  # [h] = -(-[h])
+    upper = ((0, 0, 0), (0, 1, 1), (0, 2, 2), (1, 1, 3), (1, 2, 4), (2, 2, 5))
+    for r, k, e in upper:
+        value = I[e] - m * c[r] * c[k]
+        Phi[3 + r, 3 + k] += value
+        if r != k:
+            Phi[3 + k, 3 + r] += value
 
 
 @kernel
-def tip_force_into(T, wrench, frame, out):
+def tip_force(T, wrench, frame):
     """The tip wrench [f; n] at the tool origin (BASE: base axes, TOOL: tool axes) as a force about the base origin, base axes.
 
     f_0 = R f, n_0 = R n + p x f_0 (TOOL) or f_0 = f, n_0 = n + p x f (BASE), with T_0,tool = [R | p].
@@ -131,51 +180,60 @@ def tip_force_into(T, wrench, frame, out):
     if frame == TOOL:
         f, n = rotate(T, f), rotate(T, n)
     pf = cross((T[0, 3], T[1, 3], T[2, 3]), f)
-    for r in range(3):
-        out[r] = f[r]
-        out[3 + r] = n[r] + pf[r]
+    return (f[0], f[1], f[2], n[0] + pf[0], n[1] + pf[1], n[2] + pf[2])
 
 
 @kernel
-def rnea_into(chain, bodies, q, qd, qdd, gravity, wrench, frame, tool, poses, work, tau):
+def rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
     """Inverse dynamics tau (n,) by recursive Newton-Euler (Luh, Walker & Paul 1980; Featherstone 2008 sec. 5.3, Table 5.1).
 
     Outward: V_i = V_i-1 + S_i qd_i, A_i = A_i-1 + S_i qdd_i + V_i x S_i qd_i, A_0 = [-gravity; 0]
     (gravity as an upward acceleration of the base, Craig sec. 6.5). Per link: f_i = Phi_i A_i +
     V_i x* Phi_i V_i (Newton-Euler equations, Craig eqs. 6.49-6.50). Inward: F_i = f_i + F_i+1 with
-    F_n+1 the tip wrench (``tip_force_into``; Craig's f_n+1, n_n+1), tau_i = S_i . F_i.
-    tool: T_n,tool (3, 4); poses (n + 1, 3, 4), work (4, n + 1, 6): scratch. False unless q, qd, qdd are valid.
+    F_n+1 the tip wrench (``tip_force``; Craig's f_n+1, n_n+1), tau_i = S_i . F_i.
+    boundary: (1,) of ``BOUNDARY_DTYPE``; poses (n + 1, 3, 4), work (4, n + 1, 6): scratch. False unless q, qd, qdd are valid.
     """
     if not (valid_q(chain, q) and valid_q(chain, qd) and valid_q(chain, qdd)):
         return False
     n = chain.shape[0]
+    ends = boundary[0]
+    gravity = ends.gravity
     link_poses_into(chain, q, n, poses)
-    compose_into(poses[n - 1], tool, poses[n])
-    S, V, A, F = work[SCREW], work[TWIST], work[ACCEL], work[FORCE]
+    compose_into(poses[n - 1], ends.tool, poses[n])
+    S, f = work[SCREW], work[FORCE]
     screws_into(chain, poses, n, S)
-    for r in range(6):  # the base: at rest, accelerating against gravity
-        V[n, r] = 0.0
-        A[n, r] = -gravity[r] if r < 3 else 0.0
+    V = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # the base: at rest, accelerating against gravity
+    A = (-gravity[0], -gravity[1], -gravity[2], 0.0, 0.0, 0.0)
     for i in range(n):
-        previous = i - 1 if i > 0 else n  # row n stands for the base here
+        s = row(S, i)
+        V = add_scaled(V, s, qd[i])
+        A = add_scaled(add_scaled(A, s, qdd[i]), motion_cross(V, s), qd[i])
+        m, c, I = body_in_base(bodies[i], poses[i])
+        fi = add_scaled(force_cross(V, inertia_times(m, c, I, V)), inertia_times(m, c, I, A), 1.0)
         for r in range(6):
-            V[i, r] = V[previous, r] + S[i, r] * qd[i]
-            A[i, r] = A[previous, r] + S[i, r] * qdd[i]
-        motion_cross_into(V[i], S[i], qd[i], A[i])
-        force_cross_into(V[i], inertia_times(bodies[i], poses[i], V[i]), F[i])
-        h = inertia_times(bodies[i], poses[i], A[i])
-        for r in range(6):
-            F[i, r] += h[r]
-    tip_force_into(poses[n], wrench, frame, F[n])
+            f[i, r] = fi[r]
+    F = tip_force(poses[n], ends.wrench, ends.frame)
     for i in range(n - 1, -1, -1):
-        for r in range(6):
-            F[i, r] += F[i + 1, r]
-        tau[i] = dot6(S[i], F[i])
+        F = add_scaled(F, row(f, i), 1.0)
+        tau[i] = dot6(row(S, i), F)
     return True
 
 
 @kernel
-def gravity_into(chain, bodies, q, gravity, poses, work, tau):
+def velocities_into(S, qd, V, Sd):
+    """Link twists V_i = sum_{j<=i} S_j qd_j and screw rates S_dot_i = V_i x S_i (= V_i-1 x S_i, S_i x S_i = 0), rows of (n, 6)."""
+    twist = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(qd.shape[0]):
+        s = row(S, i)
+        twist = add_scaled(twist, s, qd[i])
+        rate = motion_cross(twist, s)
+        for r in range(6):
+            V[i, r] = twist[r]
+            Sd[i, r] = rate[r]
+
+
+@kernel
+def gravity_into(chain, bodies, q, boundary, poses, work, tau):
     """g(q) (n,): RNEA at rest (Featherstone 2008 sec. 5.3 with V = 0, A = [-gravity; 0]).
 
     The force of link j is its weight held up, f_j = [-m_j gravity; c_j x (-m_j gravity)] (c_j its
@@ -184,16 +242,14 @@ def gravity_into(chain, bodies, q, gravity, poses, work, tau):
     if not valid_q(chain, q):
         return False
     n = chain.shape[0]
+    gravity = boundary[0].gravity
     link_poses_into(chain, q, n, poses)
     S, F = work[SCREW], work[FORCE]
     screws_into(chain, poses, n, S)
     for r in range(6):
         F[n, r] = 0.0
     for i in range(n - 1, -1, -1):
-        body, P = bodies[i], poses[i]
-        m = body.mass
-        Rc = rotate(P, body.com)
-        c = (Rc[0] + P[0, 3], Rc[1] + P[1, 3], Rc[2] + P[2, 3])
+        m, c = bodies[i].mass, com_in_base(bodies[i], poses[i])
         weight = (-m * gravity[0], -m * gravity[1], -m * gravity[2])
         moment = cross(c, weight)
         for r in range(3):
@@ -246,11 +302,7 @@ def coriolis_matrix_into(chain, bodies, q, qd, poses, work, mats, C):
     link_poses_into(chain, q, n, poses)
     S, V, Sd = work[SCREW], work[TWIST], work[ACCEL]
     screws_into(chain, poses, n, S)
-    for i in range(n):
-        for r in range(6):
-            V[i, r] = (V[i - 1, r] if i > 0 else 0.0) + S[i, r] * qd[i]
-            Sd[i, r] = 0.0
-        motion_cross_into(V[i], S[i], 1.0, Sd[i])
+    velocities_into(S, qd, V, Sd)
     Phi, composite, Bc, vectors = mats[0], mats[1], mats[2], mats[3]
     composite[:, :] = 0.0
     Bc[:, :] = 0.0
@@ -258,9 +310,9 @@ def coriolis_matrix_into(chain, bodies, q, qd, poses, work, mats, C):
     for k in range(n - 1, -1, -1):
         spatial_inertia_into(bodies[k], poses[k], Phi)
         for c in range(6):
-            force_cross_into(V[k], Phi[:, c], a)  # a: scratch for crf(V_k) Phi_k e_c
+            crf_column = force_cross(row(V, k), Phi[:, c])
             for r in range(6):
-                Bc[r, c] += a[r]
+                Bc[r, c] += crf_column[r]
                 composite[r, c] += Phi[r, c]
         for r in range(6):
             a[r] = dot6(composite[r], S[k])
@@ -289,11 +341,7 @@ def jacobian_dot_into(chain, q, qd, link, target, frame, poses, work, dJ):
     reference_pose_into(poses, link, target, poses[n])
     S, V, Sd, J = work[SCREW], work[TWIST], work[ACCEL], work[FORCE]
     screws_into(chain, poses, link, S)
-    for i in range(n):  # S_dot_i = V_i-1 x S_i (V_i x S_i, the same: S_i x S_i = 0)
-        for r in range(6):
-            V[i, r] = (V[i - 1, r] if i > 0 else 0.0) + S[i, r] * qd[i]
-            Sd[i, r] = 0.0
-        motion_cross_into(V[i], S[i], 1.0, Sd[i])
+    velocities_into(S, qd, V, Sd)
     if frame == SPACE:
         for i in range(n):
             for r in range(6):
@@ -347,19 +395,19 @@ def scratch(n):
 
 
 @kernel
-def rnea_batch(chain, bodies, Q, Qd, Qdd, gravity, wrench, frame, tool, tau):
+def rnea_batch(chain, bodies, Q, Qd, Qdd, boundary, tau):
     """tau (N, n) of ``rnea_into`` for each row of Q, Qd, Qdd (checked by the caller)."""
     poses, work, _ = scratch(chain.shape[0])
     for k in range(Q.shape[0]):
-        rnea_into(chain, bodies, Q[k], Qd[k], Qdd[k], gravity, wrench, frame, tool, poses, work, tau[k])
+        rnea_into(chain, bodies, Q[k], Qd[k], Qdd[k], boundary, poses, work, tau[k])
 
 
 @kernel
-def gravity_batch(chain, bodies, Q, gravity, tau):
+def gravity_batch(chain, bodies, Q, boundary, tau):
     """g (N, n) of ``gravity_into`` for each row of Q."""
     poses, work, _ = scratch(chain.shape[0])
     for k in range(Q.shape[0]):
-        gravity_into(chain, bodies, Q[k], gravity, poses, work, tau[k])
+        gravity_into(chain, bodies, Q[k], boundary, poses, work, tau[k])
 
 
 @kernel
