@@ -21,7 +21,6 @@ import weakref
 import numpy as np
 
 from . import rigid_body
-from .chain import BASE, TOOL
 from .errors import VelkinError
 from .jdot import jacobian_dot
 from .jit import any_layout, specialization
@@ -31,7 +30,9 @@ from .statics import check_wrench
 GRAVITY = np.array([0.0, 0.0, -9.81])
 GRAVITY.flags.writeable = False
 _FLOAT = np.dtype(np.float64)
-_WRENCH_FRAMES = {"base": BASE, "tool": TOOL}
+_WRENCH_FRAMES = ("base", "tool")
+# Each field of a boundary record as a slice of its float64 view (fast writes).
+_BOUNDARY = {name: slice(offset // 8, offset // 8 + dtype.itemsize // 8) for name, (dtype, offset) in rigid_body.BOUNDARY_DTYPE.fields.items()}
 
 
 def require_inertia(robot):
@@ -72,7 +73,7 @@ class DynamicsWorkspace:
         self.shape = (n,)
         self.bodies = pack_inertias(robot)
         self.boundary = np.zeros(1, dtype=rigid_body.BOUNDARY_DTYPE)
-        self.boundary["gravity"], self.boundary["tool"], self.boundary["frame"] = GRAVITY, robot.tool[:3], BASE
+        self.boundary["gravity"], self.boundary["tool"] = GRAVITY, robot.tool[:3]
         self.still = self.boundary.copy()  # no gravity: the Coriolis and centrifugal torques alone (neither is written to)
         self.still["gravity"] = 0.0
         self.zeros = np.zeros(n)  # q_ddot = 0
@@ -107,12 +108,9 @@ class DynamicsWorkspace:
         return self.M
 
 
-def _ready(ws, *vectors):
-    """True if every vector can go to a compiled entry point as it is: a float ndarray (n,) (the kernels check the values)."""
-    for x in vectors:
-        if type(x) is not np.ndarray or x.dtype is not _FLOAT or x.shape != ws.shape:
-            return False
-    return True
+def _ready(ws, q):
+    """True if q can go to a compiled entry point as it is: a float ndarray (n,) (the kernels check the values)."""
+    return type(q) is np.ndarray and q.dtype is _FLOAT and q.shape == ws.shape
 
 
 _WORKSPACES = weakref.WeakKeyDictionary()  # robot -> its DynamicsWorkspace, for calls without one
@@ -145,23 +143,23 @@ def _boundary(ws, gravity, wrench=None, frame="base"):
     """The boundary record of a call: the workspace's own for the default gravity and no wrench, else a new one."""
     if gravity is GRAVITY and wrench is None:
         return ws.boundary
-    boundary = ws.boundary.copy()
+    floats = ws.boundary.view(np.float64).copy()
     if gravity is not GRAVITY:
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise VelkinError(f"gravity: expected a finite 3-vector in the base frame, got {gravity!r}")
-        boundary["gravity"] = g
+        floats[_BOUNDARY["gravity"]] = g
     if wrench is not None:
-        boundary["wrench"] = check_wrench(wrench)
+        F = check_wrench(wrench)
         if frame not in _WRENCH_FRAMES:
             raise VelkinError(f"frame: {frame!r} is not one of {list(_WRENCH_FRAMES)}")
-        boundary["frame"] = _WRENCH_FRAMES[frame]
-    return boundary
+        floats[_BOUNDARY["wrench_" + frame]] = F
+    return floats.view(rigid_body.BOUNDARY_DTYPE)
 
 
 def _rnea(robot, ws, buffers, q, qd, qdd, boundary):
     """tau of ``rigid_body.rnea_into`` (one configuration: the compiled entry point) or of ``rnea_batch``."""
-    if _ready(ws, q, qd, qdd):
+    if type(q) is type(qd) is type(qdd) is np.ndarray and q.dtype is qd.dtype is qdd.dtype is _FLOAT and q.shape == qd.shape == qdd.shape == ws.shape:
         tau = np.empty(ws.shape)
         if ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau):
             return tau

@@ -21,9 +21,10 @@ from .jit import kernel
 #: Inertial parameters of one link: mass (kg), centre of mass c (m) and inertia I_c about it (kg m^2), link frame.
 INERTIA_DTYPE = np.dtype([("mass", "f8"), ("com", "f8", 3), ("inertia", "f8", (3, 3))], align=True)
 
-#: The boundary conditions of the recursions (one record): the base's gravity (m/s^2, base frame), the tool's
-#: fixed transform T_n,tool (3, 4), the tip wrench [f; n] the tool exerts (N, N m) and its frame code (BASE or TOOL).
-BOUNDARY_DTYPE = np.dtype([("gravity", "f8", 3), ("tool", "f8", (3, 4)), ("wrench", "f8", 6), ("frame", "i8")], align=True)
+#: The boundary conditions of the recursions (one record, float64 only): the base's gravity (m/s^2, base frame),
+#: the tool's fixed transform T_n,tool (3, 4) and the tip wrench [f; n] the tool exerts at its origin (N, N m),
+#: given in base axes (``wrench_base``) and/or in tool axes (``wrench_tool``); the two add.
+BOUNDARY_DTYPE = np.dtype([("gravity", "f8", 3), ("tool", "f8", (3, 4)), ("wrench_base", "f8", 6), ("wrench_tool", "f8", 6)], align=True)
 
 #: ``work`` rows: joint screws S_i, link twists V_i, spatial accelerations A_i (or S_dot_i), net forces F_i.
 SCREW, TWIST, ACCEL, FORCE = 0, 1, 2, 3
@@ -171,16 +172,14 @@ def spatial_inertia_into(body, P, Phi):
 
 
 @kernel
-def tip_force(T, wrench, frame):
-    """The tip wrench [f; n] at the tool origin (BASE: base axes, TOOL: tool axes) as a force about the base origin, base axes.
-
-    f_0 = R f, n_0 = R n + p x f_0 (TOOL) or f_0 = f, n_0 = n + p x f (BASE), with T_0,tool = [R | p].
-    """
-    f, n = (wrench[0], wrench[1], wrench[2]), (wrench[3], wrench[4], wrench[5])
-    if frame == TOOL:
-        f, n = rotate(T, f), rotate(T, n)
+def tip_force(T, base, tool):
+    """The tip wrench at the tool origin, ``base`` [f_b; n_b] in base axes plus ``tool`` [f_t; n_t] in tool axes, as a
+    force about the base origin, base axes: f = f_b + R f_t, n = n_b + R n_t + p x f with T_0,tool = [R | p]
+    (moving a wrench, Lynch & Park sec. 3.4)."""
+    ft, nt = rotate(T, (tool[0], tool[1], tool[2])), rotate(T, (tool[3], tool[4], tool[5]))
+    f = (base[0] + ft[0], base[1] + ft[1], base[2] + ft[2])
     pf = cross((T[0, 3], T[1, 3], T[2, 3]), f)
-    return (f[0], f[1], f[2], n[0] + pf[0], n[1] + pf[1], n[2] + pf[2])
+    return (f[0], f[1], f[2], base[3] + nt[0] + pf[0], base[4] + nt[1] + pf[1], base[5] + nt[2] + pf[2])
 
 
 @kernel
@@ -212,7 +211,7 @@ def rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
         fi = add_scaled(force_cross(V, inertia_times(m, c, I, V)), inertia_times(m, c, I, A), 1.0)
         for r in range(6):
             f[i, r] = fi[r]
-    F = tip_force(poses[n], ends.wrench, ends.frame)
+    F = tip_force(poses[n], ends.wrench_base, ends.wrench_tool)
     for i in range(n - 1, -1, -1):
         F = add_scaled(F, row(f, i), 1.0)
         tau[i] = dot6(row(S, i), F)
