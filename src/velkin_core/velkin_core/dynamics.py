@@ -166,7 +166,7 @@ def _rnea(robot, ws, buffers, q, qd, qdd, boundary):
     q, qd, qdd = _states(robot, q, (qd, "qd"), (qdd, "qdd"))
     tau = np.empty(q.shape)
     if q.ndim == 1:
-        rigid_body.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau)
+        ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau)
     else:
         rigid_body.rnea_batch(robot.chain, ws.bodies, q, qd, qdd, boundary, tau)
     return tau
@@ -199,7 +199,7 @@ def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
     q = np.ascontiguousarray(robot.check_q(q))
     tau = np.empty(q.shape)
     if q.ndim == 1:
-        rigid_body.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], buffers[1], tau)
+        ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], buffers[1], tau)
     else:
         rigid_body.gravity_batch(robot.chain, ws.bodies, q, boundary, tau)
     return tau
@@ -228,7 +228,7 @@ def mass_matrix(robot, q, workspace=None):
     q = np.ascontiguousarray(robot.check_q(q))
     M = np.empty(q.shape + (n,))
     if q.ndim == 1:
-        rigid_body.mass_matrix_into(robot.chain, ws.bodies, q, *buffers, M)
+        ws.mass_matrix_into(robot.chain, ws.bodies, q, *buffers, M)
     else:
         rigid_body.mass_matrix_batch(robot.chain, ws.bodies, q, M)
     return M

@@ -26,7 +26,24 @@ def warm_up(robot=None):
         jacobian(robot, Q, frame)
     KinematicsWorkspace(robot).pose(q)
     fk(robot, q), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
+    _warm_dynamics(robot, q, Q)
     return time.perf_counter() - start
+
+
+def _warm_dynamics(robot, q, Q):
+    """J_dot, J^T F and, if every link has inertia, RNEA, g, M and C: workspace entry points, compiled single and batch paths."""
+    from .dynamics import DynamicsWorkspace, coriolis_matrix, coriolis_torques, gravity_torques, mass_matrix, rnea
+    from .jdot import jacobian_dot
+    from .statics import joint_torques
+
+    F = np.zeros(6)
+    jacobian_dot(robot, q, q), jacobian_dot(robot, Q, Q), joint_torques(robot, q, F), joint_torques(robot, Q, F)
+    if any(j.inertial is None for j in robot.joints):
+        return
+    ws = DynamicsWorkspace(robot)
+    ws.rnea(q, q, q), ws.gravity_torques(q), ws.mass_matrix(q), coriolis_torques(robot, q, q, ws)
+    for x in (list(q), Q):  # the checked (non-specialized) single path and the batches
+        rnea(robot, x, x, x, wrench=F), gravity_torques(robot, x), mass_matrix(robot, x), coriolis_matrix(robot, x, x)
 
 
 def main():
