@@ -172,6 +172,15 @@ def spatial_inertia_into(body, P, Phi):
 
 
 @kernel
+def nonzero(x):
+    """True if any entry of x is not 0."""
+    for v in x:
+        if v != 0.0:
+            return True
+    return False
+
+
+@kernel
 def tip_force(T, base, tool):
     """The tip wrench at the tool origin, ``base`` [f_b; n_b] in base axes plus ``tool`` [f_t; n_t] in tool axes, as a
     force about the base origin, base axes: f = f_b + R f_t, n = n_b + R n_t + p x f with T_0,tool = [R | p]
@@ -198,7 +207,6 @@ def rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
     ends = boundary[0]
     gravity = ends.gravity
     link_poses_into(chain, q, n, poses)
-    compose_into(poses[n - 1], ends.tool, poses[n])
     S, f = work[SCREW], work[FORCE]
     screws_into(chain, poses, n, S)
     V = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # the base: at rest, accelerating against gravity
@@ -211,7 +219,10 @@ def rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
         fi = add_scaled(force_cross(V, inertia_times(m, c, I, V)), inertia_times(m, c, I, A), 1.0)
         for r in range(6):
             f[i, r] = fi[r]
-    F = tip_force(poses[n], ends.wrench_base, ends.wrench_tool)
+    F = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    if nonzero(ends.wrench_base) or nonzero(ends.wrench_tool):
+        compose_into(poses[n - 1], ends.tool, poses[n])
+        F = tip_force(poses[n], ends.wrench_base, ends.wrench_tool)
     for i in range(n - 1, -1, -1):
         F = add_scaled(F, row(f, i), 1.0)
         tau[i] = dot6(row(S, i), F)
