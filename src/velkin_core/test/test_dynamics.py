@@ -262,6 +262,40 @@ def test_batches_equal_single_calls():
     np.testing.assert_allclose(coriolis_matrix(robot, Q, Qd, ws), [coriolis_matrix(robot, *x, ws) for x in zip(Q, Qd)], atol=1e-12)
 
 
+def test_workspace_methods_equal_the_functions_into_their_own_buffers():
+    robot, ws, rng = ROBOTS["panda"], DynamicsWorkspace(ROBOTS["panda"]), np.random.default_rng(9)
+    q, qd, qdd = rng.uniform(-2, 2, (3, robot.n))
+    tau = ws.rnea(q, qd, qdd)
+    assert tau is ws.tau
+    np.testing.assert_array_equal(tau, rnea(robot, q, qd, qdd))
+    np.testing.assert_array_equal(ws.rnea(list(q), list(qd), list(qdd)), rnea(robot, q, qd, qdd))  # converted
+    np.testing.assert_array_equal(ws.gravity_torques(q), gravity_torques(robot, q))
+    assert ws.gravity_torques(q) is ws.tau
+    M = ws.mass_matrix(q)
+    assert M is ws.M
+    np.testing.assert_array_equal(M, mass_matrix(robot, q))
+    fresh = rnea(robot, q, qd, qdd, workspace=ws)  # the functions return new arrays, even with a workspace
+    assert fresh is not ws.tau and not np.shares_memory(fresh, ws.tau)
+
+
+@pytest.mark.parametrize(
+    "call, field",
+    [
+        (lambda ws: ws.rnea(np.zeros((7, 7)), np.zeros(7), np.zeros(7)), "q: the workspace's methods take one configuration"),
+        (lambda ws: ws.rnea(np.zeros(7), np.zeros((7, 7)), np.zeros(7)), "qd: the workspace's methods take one configuration"),
+        (lambda ws: ws.rnea(np.zeros(7), np.zeros(7), np.full(7, np.nan)), "qdd: non-finite"),
+        (lambda ws: ws.gravity_torques(np.zeros((7, 7))), "q: the workspace's methods"),
+        (lambda ws: ws.gravity_torques(np.zeros(6)), "q: expected 7 values"),
+        (lambda ws: ws.mass_matrix(np.zeros((7, 7))), "q: the workspace's methods"),
+        (lambda ws: ws.mass_matrix(np.array([0.0] * 6 + [np.inf])), "q: non-finite"),
+    ],
+)
+def test_workspace_methods_refuse_batches_and_bad_values(call, field):
+    """A (7, 7) array must not pass for one configuration of the 7-joint Panda."""
+    with pytest.raises(VelkinError, match=field):
+        call(WS["panda"])
+
+
 def test_cartesian_dynamics_reproduce_the_joint_torques():
     """F = Mx x_ddot + Vx + Gx with x_ddot = J q_ddot + J_dot q_dot is the tip wrench J^-T tau of tau = RNEA."""
     robot, rng = ROBOTS["ur5e"], np.random.default_rng(8)

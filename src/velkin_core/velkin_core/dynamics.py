@@ -87,25 +87,33 @@ class DynamicsWorkspace:
 
     def rnea(self, q, qd, qdd):
         """tau (n,) of ``rnea`` at the default gravity without a tip wrench, into the workspace's buffer ``tau``."""
-        if (type(q) is type(qd) is type(qdd) is np.ndarray and q.dtype is qd.dtype is qdd.dtype is _FLOAT
+        if (type(q) is type(qd) is type(qdd) is np.ndarray and q.dtype is qd.dtype is qdd.dtype is _FLOAT and q.ndim == qd.ndim == qdd.ndim == 1
                 and self.rnea_into(self.chain, self.bodies, q, qd, qdd, self.boundary, self.poses, self.work, self.tau)):
             return self.tau  # the kernel checked the lengths and values
-        self.tau[:] = rnea(self.robot, q, qd, qdd, workspace=self)  # converts, or raises naming the field
+        self.tau[:] = rnea(self.robot, *_single(self.robot, q, qd, qdd), workspace=self)  # converts, or raises naming the field
         return self.tau
 
     def gravity_torques(self, q):
         """g(q) (n,) of ``gravity_torques`` at the default gravity, into the workspace's buffer ``tau``."""
-        if type(q) is np.ndarray and q.dtype is _FLOAT and self.gravity_into(self.chain, self.bodies, q, self.boundary, self.poses, self.work, self.tau):
+        if type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1 and self.gravity_into(self.chain, self.bodies, q, self.boundary, self.poses, self.work, self.tau):
             return self.tau
-        self.tau[:] = gravity_torques(self.robot, q, workspace=self)
+        self.tau[:] = gravity_torques(self.robot, *_single(self.robot, q), workspace=self)
         return self.tau
 
     def mass_matrix(self, q):
         """M(q) (n, n) of ``mass_matrix``, into the workspace's buffer ``M``."""
-        if type(q) is np.ndarray and q.dtype is _FLOAT and self.mass_matrix_into(self.chain, self.bodies, q, self.poses, self.work, self.mats, self.M):
+        if type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1 and self.mass_matrix_into(self.chain, self.bodies, q, self.poses, self.work, self.mats, self.M):
             return self.M
-        self.M[:] = mass_matrix(self.robot, q, workspace=self)
+        self.M[:] = mass_matrix(self.robot, *_single(self.robot, q), workspace=self)
         return self.M
+
+
+def _single(robot, *vectors):
+    """The vectors (q, qd, qdd), each checked to be one configuration (n,); else VelkinError naming it (no batches here)."""
+    for name, x in zip(("q", "qd", "qdd"), vectors):
+        if np.ndim(x) != 1:
+            raise VelkinError(f"{name}: the workspace's methods take one configuration ({robot.n},), got shape {np.shape(x)}")
+    return vectors
 
 
 def _ready(ws, q):
