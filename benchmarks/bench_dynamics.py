@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
+from pinocchio_model import pinocchio_model
 
 from velkin_core import load_robot
 from velkin_core.dynamics import DynamicsWorkspace, gravity_torques, mass_matrix, rnea
@@ -47,23 +48,6 @@ def per_call(*fns, seconds, rounds=3):
                 fn()
             out.append((time.perf_counter() - t0) / n)
     return [float(np.median(t)) for t in times]
-
-
-def pinocchio_model(robot):
-    """Pinocchio's model of velkin's chain: joint i at B_i-1 A_i in its parent joint's frame (model.py's A, B), the link
-    inertia moved by B_i into the joint frame, the tool an operational frame ``tool`` at B_n tool."""
-    model = pin.Model()
-    parent, previous = 0, np.eye(4)
-    for j in robot.joints:
-        placement = previous @ j.origin
-        motion = pin.JointModelRevoluteUnaligned(j.axis) if j.type == "revolute" else pin.JointModelPrismaticUnaligned(j.axis)
-        parent = model.addJoint(parent, motion, pin.SE3(placement[:3, :3], placement[:3, 3]), j.name)
-        B = pin.SE3(j.offset[:3, :3], j.offset[:3, 3])
-        model.appendBodyToJoint(parent, B.act(pin.Inertia(j.inertial.mass, j.inertial.com, j.inertial.inertia)), pin.SE3.Identity())
-        previous = j.offset
-    tool = previous @ robot.tool
-    model.addFrame(pin.Frame("tool", parent, pin.SE3(tool[:3, :3], tool[:3, 3]), pin.FrameType.OP_FRAME))
-    return model
 
 
 def naive_sample(traj, t):

@@ -16,6 +16,7 @@ import argparse
 import time
 
 import numpy as np
+import pinocchio as pin
 from pinocchio_model import pinocchio_model
 
 from velkin_core import jacobian, load_robot
@@ -80,7 +81,8 @@ def main():
         robot = load_robot(name)
         q = rng.uniform(-2, 2, robot.n)
         Q = rng.uniform(-2, 2, (N, robot.n))
-        pin, model, data, tool = pinocchio_model(robot)
+        model = pinocchio_model(robot)
+        data, tool = model.createData(), model.getFrameId("tool")
         ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         assert np.allclose(pin.computeFrameJacobian(model, data, q, tool, ref), jacobian(robot, q), atol=1e-12)
         workspace = KinematicsWorkspace(robot)

@@ -1,19 +1,12 @@
-"""Pinocchio models of velkin robots, for the benchmarks' baselines (Pinocchio is an oracle, never a dependency).
-
-Pinocchio's joint i sits at B_{i-1} A_i in its parent joint's frame (velkin_core.model's A, B); the
-tool is an operational frame at B_n tool. Link inertias, when the robot has them, are appended to
-their joints (expressed at B_i, the link frame seen from the moved joint frame).
-"""
+"""Pinocchio's model of a velkin robot, for the benchmarks' baselines (Pinocchio is an oracle, never a dependency)."""
 
 import numpy as np
+import pinocchio as pin
 
 
 def pinocchio_model(robot):
-    """(pin module, model, data, tool frame id) for ``robot``, or None when pinocchio is not importable."""
-    try:
-        import pinocchio as pin
-    except ImportError:
-        return None
+    """Pinocchio's model of velkin's chain: joint i at B_i-1 A_i in its parent joint's frame (model.py's A, B), the link
+    inertia (when the robot has one) moved by B_i into the joint frame, the tool an operational frame ``tool`` at B_n tool."""
     model = pin.Model()
     parent, previous = 0, np.eye(4)
     for j in robot.joints:
@@ -21,10 +14,9 @@ def pinocchio_model(robot):
         motion = pin.JointModelRevoluteUnaligned(j.axis) if j.type == "revolute" else pin.JointModelPrismaticUnaligned(j.axis)
         parent = model.addJoint(parent, motion, pin.SE3(placement[:3, :3], placement[:3, 3]), j.name)
         if j.inertial is not None:
-            link = pin.SE3(j.offset[:3, :3], j.offset[:3, 3])
-            body = pin.Inertia(j.inertial.mass, np.asarray(j.inertial.com, float), np.asarray(j.inertial.inertia, float))
-            model.appendBodyToJoint(parent, link.act(body), pin.SE3.Identity())
+            B = pin.SE3(j.offset[:3, :3], j.offset[:3, 3])
+            model.appendBodyToJoint(parent, B.act(pin.Inertia(j.inertial.mass, j.inertial.com, j.inertial.inertia)), pin.SE3.Identity())
         previous = j.offset
     tool = previous @ robot.tool
-    frame = model.addFrame(pin.Frame("tool", parent, pin.SE3(tool[:3, :3], tool[:3, 3]), pin.FrameType.OP_FRAME))
-    return pin, model, model.createData(), frame
+    model.addFrame(pin.Frame("tool", parent, pin.SE3(tool[:3, :3], tool[:3, 3]), pin.FrameType.OP_FRAME))
+    return model
