@@ -386,9 +386,12 @@ def jacobian_dot_into(chain, q, qd, link, target, frame, poses, work, dJ):
 
 
 @kernel
-def joint_torques_into(chain, q, link, target, frame, wrench, poses, J, tau):
-    """tau = J^T F (n,): the joint torques balancing the wrench F in ``frame`` (Craig sec. 5.10; virtual work). False unless q is valid."""
-    if not jacobian_into(chain, q, link, target, frame, poses, J):
+def joint_torques_into(chain, q, link, frame, wrench, frames, J, tau):
+    """tau = J^T F (n,): the joint torques balancing the wrench F in ``frame`` (Craig sec. 5.10; virtual work).
+
+    frames (n + 2, 3, 4): the scratch of ``chain.jacobian_into``, target in its last slot. False unless q is valid.
+    """
+    if not jacobian_into(chain, q, link, frame, frames, J):
         return False
     for i in range(chain.shape[0]):
         tau[i] = J[0, i] * wrench[0] + J[1, i] * wrench[1] + J[2, i] * wrench[2] + J[3, i] * wrench[3] + J[4, i] * wrench[4] + J[5, i] * wrench[5]
@@ -448,7 +451,8 @@ def jacobian_dot_batch(chain, Q, Qd, link, target, frame, dJ):
 def joint_torques_batch(chain, Q, link, target, frame, wrench, tau):
     """tau (N, n) of ``joint_torques_into`` for each row of Q."""
     n = chain.shape[0]
-    poses, J = np.empty((n + 1, 3, 4)), np.empty((6, n))
+    frames, J = np.empty((n + 2, 3, 4)), np.empty((6, n))
+    frames[n + 1] = target[:3]
     for k in range(Q.shape[0]):
-        joint_torques_into(chain, Q[k], link, target, frame, wrench, poses, J, tau[k])
+        joint_torques_into(chain, Q[k], link, frame, wrench, frames, J, tau[k])
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from .checks import finite_vector
 from .errors import VelkinError
-from .kinematics import FRAMES, fk, frame_code, jacobian, reference_target
+from .kinematics import FRAMES, fk, frame_code, frames_buffer, jacobian, reference_target
 from .rigid_body import joint_torques_batch, joint_torques_into
 from .resolver import DAMPING_EPSILON, DAMPING_LAMBDA_MAX, adaptive_damping, damped_gains
 from .se3 import inv_transform, rotate_twist, se3_exp, wrench_transform
@@ -39,7 +39,7 @@ def joint_torques(robot, q, wrench, frame="base"):
     link, target = reference_target(robot)
     tau = np.empty(q.shape)
     if q.ndim == 1:
-        joint_torques_into(robot.chain, q, link, target, code, F, np.empty((robot.n + 1, 3, 4)), np.empty((6, robot.n)), tau)
+        joint_torques_into(robot.chain, q, link, code, F, frames_buffer(robot, target), np.empty((6, robot.n)), tau)
     else:
         joint_torques_batch(robot.chain, q, link, target, code, F, tau)
     return tau
