@@ -4,16 +4,23 @@ Reads the bag's sensor_msgs/JointState topic in chunks (the adapters' fast path)
 velkin_core.recording.RecordingAnalyzer, so memory stays bounded however long the recording.
 Times are seconds from the first JointState's header stamp (its log time when the header stamps
 are all zero, as some drivers leave them).
+
+The robot is --robot, else the URDF recorded on the bag's /robot_description topic (std_msgs/String,
+as robot_state_publisher publishes it), with --base/--tip applied. One bag is analysed in this
+process; several (velkin_nodes.bag_paths expands directories and globs) run as one fleet job on Dask
+(velkin_nodes.fleet, imported only then).
 """
 
 import queue
 import sys
 import threading
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from velkin_core.errors import VelkinError
+from velkin_core.loader import load_robot
 from velkin_core.recording import (
     LIMIT_MARGIN,
     SIGMA_THRESHOLD,
@@ -24,10 +31,30 @@ from velkin_msgs_adapters.bag_reader import BagReader, iter_joint_state_chunks, 
 from velkin_msgs_adapters.geometry import wrench_stamped_to_array
 from velkin_msgs_adapters.time import NS_PER_S, time_to_ns
 
+from ..bag_paths import expand_bag_arguments
 from .common import add_robot_options, print_json, robot_from_args
 
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+STRING = "std_msgs/msg/String"
+ROBOT_DESCRIPTION = "/robot_description"
 CHUNK = 50_000  # JointStates per batch: bounds the memory of the analysis
+
+
+@dataclass(frozen=True)
+class BagOptions:
+    """What the analysis of each bag needs besides the bag: the chain (``base``/``tip``, applied to a recorded
+    description), topic choices and thresholds. Small and picklable: the fleet sends it to its workers."""
+
+    base: str = None
+    tip: str = None
+    joint_topic: str = None
+    wrench_topic: str = None
+    sigma_threshold: float = SIGMA_THRESHOLD
+    limit_margin: float = LIMIT_MARGIN
+
+    @classmethod
+    def from_args(cls, args):
+        return cls(args.base, args.tip, args.joint_topic, args.wrench_topic, args.sigma_threshold, args.limit_margin)
 
 
 def add_parser(sub):
@@ -39,10 +66,19 @@ def add_parser(sub):
         "(from the messages or differentiated) and accelerations; tool twist; distance to the joint limits; torques "
         "J^T F where a geometry_msgs/WrenchStamped topic exists. Events: near-singular intervals, limit approaches, "
         "velocity/acceleration spikes, timestamp gaps. Times are seconds from the first JointState's header stamp.",
-        epilog="Example: velkin analyze bags/demo --robot ur5e --out report/ ; velkin analyze run.mcap --robot arm.urdf --json",
+        epilog="Examples: velkin analyze bags/demo --robot ur5e --out report/ ; velkin analyze run.mcap --robot arm.urdf --json ; "
+        "velkin analyze 'recordings/**/*.mcap' --workers 2 --out fleet/ ; velkin analyze recordings/ --scheduler tcp://10.0.0.5:8786. "
+        "Without --robot each bag's recorded /robot_description (std_msgs/String) is the model. "
+        "Exit status: 0, 1 when a bag of a fleet job failed (its row says why), 2 on bad input.",
     )
-    p.add_argument("bag", metavar="BAG", help="bag directory or .mcap file")
-    add_robot_options(p)
+    p.add_argument(
+        "bags",
+        nargs="+",
+        metavar="BAG",
+        help="a bag directory, a .mcap file, a directory holding many (searched recursively) or a glob; "
+        "several bags run as one fleet job on Dask",
+    )
+    add_robot_options(p, required=False)
     p.add_argument("--joint-topic", metavar="TOPIC", help="the JointState topic (needed when the bag has several)")
     p.add_argument(
         "--wrench-topic", metavar="TOPIC", help="a WrenchStamped topic for J^T F (default: the bag's only one)"
@@ -64,6 +100,18 @@ def add_parser(sub):
         help="limit approach: within F x range of a position limit or above (1 - F) x the velocity limit (default: %(default)s)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    fleet = p.add_argument_group("fleet (several bags, on Dask)")
+    fleet.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="start a local Dask cluster of N worker processes (default: the number of cores)",
+    )
+    fleet.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (`dask scheduler`, `dask worker ADDRESS`)",
+    )
     p.set_defaults(run=run)
 
 
@@ -204,17 +252,45 @@ def check_joint_names(reader, topic, robot):
         )
 
 
-def analyse_bag(args, robot):
-    """Run the analysis: (RecordingSummary, info dict about the bag and what could not be read)."""
-    with BagReader(args.bag) as reader:
-        topic = joint_state_topic(reader, args.joint_topic)
-        check_joint_names(reader, topic, robot)
-        w_topic, w_frame, w_note = wrench_source(reader, robot, args.wrench_topic)
-        analyzer = RecordingAnalyzer(
-            robot, sigma_threshold=args.sigma_threshold, limit_margin=args.limit_margin, wrench_frame=w_frame or "base"
+def recorded_robot(reader, options):
+    """(Robot, note) from the first message of the bag's /robot_description topic (URDF XML in a
+    std_msgs/String), with options.base/options.tip; VelkinError when the bag has none."""
+    info = reader.topics.get(ROBOT_DESCRIPTION)
+    if info is None or info.type != STRING:
+        found = f"a {ROBOT_DESCRIPTION} topic of type {info.type}" if info else f"no {ROBOT_DESCRIPTION} topic"
+        raise VelkinError(
+            f"robot: no --robot given and the bag has {found} (expected {STRING} with the URDF); give --robot SPEC"
         )
-        wrenches = WrenchStream(args.bag, w_topic) if w_topic else None
-        progress = Progress(reader.topics[topic].count, not args.quiet)
+    first = next(reader.messages(ROBOT_DESCRIPTION), None)
+    if first is None:
+        raise VelkinError(f"robot: no --robot given and the bag's {ROBOT_DESCRIPTION} topic has no message; give --robot SPEC")
+    robot = load_robot(first[2].data, base=options.base, tip=options.tip)
+    note = f"{ROBOT_DESCRIPTION}: {info.count} descriptions recorded, the first used" if info.count > 1 else ""
+    return robot, note
+
+
+def analyse_bag(path, robot, options, progress=False, observe=None):
+    """Run the analysis of the bag at ``path``: (RecordingSummary, info dict about the bag and what could not be
+    read, Robot). ``robot`` None: the bag's recorded description (recorded_robot). ``progress``: draw the bar on
+    a terminal; ``observe(analyzer)`` is called with the RecordingAnalyzer before the first sample."""
+    with BagReader(path) as reader:
+        notes, robot_source = [], "--robot"
+        if robot is None:
+            robot, note = recorded_robot(reader, options)
+            notes, robot_source = [note] if note else [], f"{ROBOT_DESCRIPTION} topic"
+        topic = joint_state_topic(reader, options.joint_topic)
+        check_joint_names(reader, topic, robot)
+        w_topic, w_frame, w_note = wrench_source(reader, robot, options.wrench_topic)
+        analyzer = RecordingAnalyzer(
+            robot,
+            sigma_threshold=options.sigma_threshold,
+            limit_margin=options.limit_margin,
+            wrench_frame=w_frame or "base",
+        )
+        if observe is not None:
+            observe(analyzer)
+        wrenches = WrenchStream(path, w_topic) if w_topic else None
+        progress = Progress(reader.topics[topic].count, progress)
         t0_ns, key = None, "t_ns"
         try:
             for chunk in prefetched(
@@ -238,19 +314,20 @@ def analyse_bag(args, robot):
         summary = analyzer.finish()
         skipped = reader.skipped + (wrenches.reader.skipped if wrenches is not None else [])
         info = {
-            "bag": str(args.bag),
+            "bag": str(path),
+            "robot_source": robot_source,
             "joint_topic": topic,
             "time_base": "header stamp" if key == "t_ns" else "log time (the header stamps are zero)",
             "wrench_topic": w_topic,
             "wrench_frame": w_frame,
-            "notes": [w_note] if w_note else [],
+            "notes": notes + ([w_note] if w_note else []),
             "messages_in_bag": reader.topics[topic].count,
             "recovered": [str(r) for r in reader.recovered],
             "lost_bytes": sum(r.file_bytes - r.readable_bytes for r in reader.recovered if not r.complete),
             "skipped_messages": sum(s.messages or 0 for s in skipped),
             "skipped": [f"{s.file}: {s.topic or ''} offset {s.offset}: {s.reason}" for s in skipped[:20]],
         }
-    return summary, info
+    return summary, info, robot
 
 
 def _fmt(x, spec=".4g"):
@@ -311,8 +388,16 @@ def print_summary(d, info):
 
 
 def run(args):
-    robot = robot_from_args(args)
-    summary, info = analyse_bag(args, robot)
+    paths = expand_bag_arguments(args.bags)
+    robot = robot_from_args(args) if args.robot else None
+    options = BagOptions.from_args(args)
+    if len(paths) > 1:
+        from velkin_nodes.fleet import run_fleet
+
+        return run_fleet(paths, robot, options, args)
+    if args.workers is not None or args.scheduler:
+        print("velkin analyze: note: one bag is analysed in this process; --workers/--scheduler unused", file=sys.stderr)
+    summary, info, robot = analyse_bag(paths[0], robot, options, progress=not args.quiet)
     d = summary.to_dict()
     if args.out:
         from velkin_nodes.report import write_report

@@ -54,9 +54,14 @@ def parse_q(text, robot):
     return values
 
 
+def json_text(obj):
+    """``obj`` as JSON text; non-finite numbers become null (JSON has no inf), numpy values plain numbers."""
+    return json.dumps(_finite(obj))
+
+
 def print_json(obj):
-    """One JSON object on stdout; non-finite numbers become null (JSON has no inf)."""
-    print(json.dumps(_finite(obj)))
+    """One JSON object on stdout (json_text)."""
+    print(json_text(obj))
 
 
 def _finite(x):

@@ -1,0 +1,234 @@
+"""Fleet analysis: `velkin analyze` over many bags as one Dask job, on this machine or on a cluster.
+
+One task per bag (``analyse_for_fleet``) runs the single-bag analysis (commands.analyze.analyse_bag,
+streaming the bag chunk by chunk with bounded memory) on a worker and sends back a small summary: the
+row of the fleet table, the bag's 20 lowest-σmin near-singular events, a histogram of σmin over its samples
+in the fixed bins ``SIGMA_BINS`` and, with --out, the bytes of its report files. Samples never leave the
+worker. A bag that cannot be analysed comes back as {"path", "error"}; a worker that dies has its tasks
+rerun on the others by the Dask scheduler (up to ``distributed.scheduler.allowed-failures`` deaths per task).
+
+``--workers N`` starts a LocalCluster of N single-threaded worker processes bound to 127.0.0.1 (its HTTP
+servers, the dashboard among them, on 127.0.0.1 with ports the system picks); ``--scheduler ADDRESS`` connects to a running cluster, whose workers must import velkin and read the
+bags at the same paths.
+"""
+
+import logging
+import os
+import sys
+import tempfile
+import time
+import uuid
+from contextlib import contextmanager
+
+import numpy as np
+from distributed import Client, LocalCluster, as_completed
+
+from velkin_core.errors import VelkinError
+
+from .commands.analyze import analyse_bag
+from .commands.common import print_json
+from .report import write_report
+
+SIGMA_BINS = np.logspace(-6, 1, 71)  # σmin histogram edges: 10 bins per decade, 1e-6 .. 10 (outside: end bins)
+WORST_EVENTS = 20  # lowest-σmin near-singular events kept per bag and across the fleet
+CONNECT_TIMEOUT = 10.0  # s to reach a --scheduler
+
+
+class _CountingAnalyzer:
+    """A SingularityAnalyzer whose ``metrics`` also adds each batch's σmin to a SigmaHistogram."""
+
+    def __init__(self, inner, histogram):
+        self._inner, self._histogram = inner, histogram
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+    def metrics(self, q):
+        batch = self._inner.metrics(q)
+        self._histogram.add(batch.metrics.sigma_min)
+        return batch
+
+
+class SigmaHistogram:
+    """Counts of σmin over every sample of a bag in the bins SIGMA_BINS.
+
+    RecordingAnalyzer computes the metrics of each finalised sample exactly once, through its SingularityAnalyzer;
+    ``observe`` wraps that analyzer (velkin_core.recording has no public per-sample hook), so the histogram costs one
+    numpy.histogram per chunk and no second evaluation."""
+
+    def __init__(self):
+        self.counts = np.zeros(len(SIGMA_BINS) - 1, dtype=np.int64)
+
+    def observe(self, analyzer):
+        analyzer._analyzer = _CountingAnalyzer(analyzer._analyzer, self)
+
+    def add(self, sigma_min):
+        s = np.asarray(sigma_min, dtype=float)
+        s = np.clip(s[np.isfinite(s)], SIGMA_BINS[0], SIGMA_BINS[-1])
+        self.counts += np.histogram(s, SIGMA_BINS)[0]
+
+
+def one_line(error):
+    """An exception as one line: VelkinError messages as they are, others prefixed with their type."""
+    text = str(error) if isinstance(error, VelkinError) else f"{type(error).__name__}: {error}"
+    return " ".join(text.split())
+
+
+def bag_row(path, summary, info, histogram):
+    """The fleet's summary of one analysed bag (JSON-ready; the same values as single-bag `velkin analyze --json`)."""
+    d = summary.to_dict()
+    events = sorted(d["near_singular_events"], key=lambda e: e["sigma_min"])[:WORST_EVENTS]
+    notes = list(info["notes"]) + [f"recovered: {r}" for r in info["recovered"]]
+    if info["skipped_messages"]:
+        notes.append(f"{info['skipped_messages']} messages skipped")
+    row = {"path": path, "robot": d["robot"], "robot_source": info["robot_source"], "joint_topic": info["joint_topic"]}
+    for key in (
+        "samples",
+        "duration",
+        "manipulability_min",
+        "t_manipulability_min",
+        "sigma_min_min",
+        "t_sigma_min_min",
+        "condition_number_max",
+        "t_condition_number_max",
+        "sigma_threshold",
+        "near_singular_interval_count",
+        "near_singular_intervals",
+        "joint_velocity_max",
+    ):
+        row[key] = d[key]
+    row["near_singular_time"] = float(sum(b - a for a, b in d["near_singular_intervals"]))
+    row["notes"] = notes
+    row["worst_events"] = events
+    row["sigma_min_histogram"] = histogram.counts.tolist()
+    return row
+
+
+def analyse_for_fleet(path, robot, options, with_report):
+    """The task of one bag, on a worker: bag_row(...) (plus ``report_files`` {name: bytes} of its report.md and
+    plots with ``with_report``), or {"path": path, "error": one line} when the bag cannot be analysed."""
+    try:
+        histogram = SigmaHistogram()
+        summary, info, robot = analyse_bag(path, robot, options, observe=histogram.observe)
+        row = bag_row(path, summary, info, histogram)
+        if with_report:
+            with tempfile.TemporaryDirectory(prefix="velkin-report-") as tmp:
+                files = write_report(tmp, summary, robot, info)
+                row["report_files"] = {os.path.basename(f): open(f, "rb").read() for f in files}
+        return row
+    except Exception as e:  # one bad bag is reported, never the end of the job
+        return {"path": path, "error": one_line(e)}
+
+
+def bag_bytes(path):
+    """Size of a bag on disk: the file, or the .mcap files of the directory (0 when missing)."""
+    if os.path.isfile(path):
+        return os.path.getsize(path)
+    if os.path.isdir(path):
+        return sum(e.stat().st_size for e in os.scandir(path) if e.is_file() and e.name.endswith(".mcap"))
+    return 0
+
+
+class FleetProgress:
+    """One line on stderr over bags and bytes, drawn only when stderr is a terminal."""
+
+    def __init__(self, bags, total_bytes, enabled):
+        self.bags, self.total = bags, total_bytes
+        self.enabled = enabled and sys.stderr.isatty()
+        self.done = self.done_bytes = self.failed = 0
+        self.t0 = time.perf_counter()
+
+    def advance(self, nbytes, failed):
+        self.done += 1
+        self.done_bytes += nbytes
+        self.failed += bool(failed)
+        if not self.enabled:
+            return
+        frac = self.done_bytes / self.total if self.total else self.done / self.bags
+        rate = self.done_bytes / 1e6 / max(time.perf_counter() - self.t0, 1e-9)
+        bar = "#" * int(30 * min(frac, 1.0))
+        failed = f", {self.failed} failed" if self.failed else ""
+        sys.stderr.write(
+            f"\ranalyze [{bar:<30}] {self.done}/{self.bags} bags, {self.done_bytes / 1e6:.1f}/{self.total / 1e6:.1f} MB, "
+            f"{rate:.1f} MB/s{failed}"
+        )
+        sys.stderr.flush()
+
+    def close(self):
+        if self.enabled:
+            sys.stderr.write("\r\033[K")
+            sys.stderr.flush()
+
+
+@contextmanager
+def fleet_client(workers=None, scheduler=None):
+    """A dask.distributed Client: connected to ``scheduler``, else to a new LocalCluster of ``workers`` processes
+    (default: the number of cores), single-threaded, everything on 127.0.0.1. Both are closed on exit."""
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, ValueError, TypeError) as e:
+            raise VelkinError(f"--scheduler: cannot connect to {scheduler!r}: {e}") from None
+        with client:
+            yield client
+        return
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise VelkinError(f"--workers: expected a positive number of worker processes, got {n}")
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",  # None would still bind the scheduler's HTTP server to port 8787
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+def analyse_fleet(paths, robot, options, client, with_report=False, progress=None):
+    """Rows (bag_row or error) of every bag in ``paths``, in that order, analysed on ``client``'s cluster.
+    ``robot``: one Robot for every bag, or None for each bag's recorded description."""
+    sizes = [bag_bytes(p) for p in paths]
+    job = uuid.uuid4().hex[:8]
+    futures = {
+        client.submit(analyse_for_fleet, p, robot, options, with_report, key=f"velkin-analyze-{job}-{k}", pure=False): k
+        for k, p in enumerate(paths)
+    }
+    rows = [None] * len(paths)
+    for future in as_completed(futures):
+        k = futures[future]
+        try:
+            rows[k] = future.result()
+        except Exception as e:  # e.g. KilledWorker: the task killed every worker it ran on
+            rows[k] = {"path": paths[k], "error": f"the task failed on the cluster: {one_line(e)}"}
+        rows[k]["bytes"] = sizes[k]
+        if progress is not None:
+            progress.advance(sizes[k], "error" in rows[k])
+    return rows
+
+
+def run_fleet(paths, robot, options, args):
+    """`velkin analyze` with several bags: the job on Dask, then the table, --json or --out. Exit status 1 when a bag
+    failed."""
+    from . import fleet_report
+
+    progress = FleetProgress(len(paths), sum(bag_bytes(p) for p in paths), not args.quiet)
+    try:
+        with fleet_client(args.workers, args.scheduler) as client:
+            rows = analyse_fleet(paths, robot, options, client, with_report=bool(args.out), progress=progress)
+    finally:
+        progress.close()
+    result = fleet_report.fleet_result(rows, options.sigma_threshold)
+    if args.out:
+        result["report_files"] = fleet_report.write_fleet(args.out, result, rows)
+    if args.json:
+        print_json(result)
+    else:
+        print(fleet_report.fleet_table(result))
+        if args.out:
+            print(f"report: {os.path.join(args.out, 'fleet.md')}")
+    return 1 if result["totals"]["failed"] else 0

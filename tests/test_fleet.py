@@ -1,0 +1,352 @@
+"""`velkin analyze` over several bags: a fleet job on a real Dask cluster, bag by bag equal to single-bag runs.
+
+Six small bags, written by velkin's BagWriter and by rosbags, in nested directories: four analysable (the robot
+from their recorded /robot_description), one corrupt, one without a robot description. The cluster is a real
+LocalCluster of two worker processes, or a scheduler and workers started with the `dask` command line.
+"""
+
+import io
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+import velkin_core
+from velkin_core import load_robot
+from velkin_msgs_adapters.bag_writer import BagWriter
+from velkin_msgs_adapters.joint_state import arrays_to_joint_state
+from velkin_nodes.bag_paths import expand_bag_arguments
+from velkin_nodes.cli import main
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+UR5E = load_robot("ur5e")
+NAMES = list(UR5E.joint_names)
+URDF = open(os.path.join(os.path.dirname(velkin_core.__file__), "robots", "ur5e.urdf")).read()
+T0_NS = 1_700_000_000_000_000_000
+DASK = os.path.join(os.path.dirname(sys.executable), "dask")
+ROW_KEYS = (
+    "robot",
+    "samples",
+    "duration",
+    "manipulability_min",
+    "t_manipulability_min",
+    "sigma_min_min",
+    "t_sigma_min_min",
+    "condition_number_max",
+    "near_singular_intervals",
+    "joint_velocity_max",
+    "joint_topic",
+)
+
+
+def motion(N, wrist_from, wrist_to, T=3.0):
+    """Header stamps (ns), q, qdot: a UR5e whose q5 (wrist_2) sweeps wrist_from .. wrist_to, the shoulder swaying."""
+    t = np.linspace(0.0, T, N)
+    q = np.tile([0.3, -1.2, 1.1, -0.6, 0.0, 0.4], (N, 1))
+    q[:, 4] = np.linspace(wrist_from, wrist_to, N)
+    q[:, 0] += 0.1 * np.sin(t)
+    qdot = np.zeros_like(q)
+    qdot[:, 4] = (wrist_to - wrist_from) / T
+    qdot[:, 0] = 0.1 * np.cos(t)
+    return T0_NS + np.round(t * 1e9).astype(np.int64), q, qdot
+
+
+def velkin_bag(path, N, wrist_from, wrist_to, description=True, max_bag_size=None):
+    stamps, q, qdot = motion(N, wrist_from, wrist_to)
+    with BagWriter(path, max_bag_size=max_bag_size) as w:
+        if description:
+            from std_msgs.msg import String
+
+            w.add_topic("/robot_description", "std_msgs/msg/String")
+            w.write("/robot_description", String(data=URDF), int(stamps[0]) - 1_000_000)
+        w.add_topic("/joint_states", "sensor_msgs/msg/JointState")
+        for ns, qi, qdi in zip(stamps, q, qdot):
+            w.write("/joint_states", arrays_to_joint_state(NAMES, qi, qdi, stamp=int(ns)), int(ns) + 2_000_000)
+    return str(path)
+
+
+def rosbags_bag(path, N, wrist_from, wrist_to, description=True):
+    stamps, q, qdot = motion(N, wrist_from, wrist_to)
+    Time, Header, JointState = (TS.types[k] for k in ("builtin_interfaces/msg/Time", "std_msgs/msg/Header", "sensor_msgs/msg/JointState"))
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        if description:
+            conn = w.add_connection("/robot_description", "std_msgs/msg/String", typestore=TS)
+            w.write(conn, int(stamps[0]), TS.serialize_cdr(TS.types["std_msgs/msg/String"](data=URDF), "std_msgs/msg/String"))
+        conn = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=TS)
+        for ns, qi, qdi in zip(stamps, q, qdot):
+            header = Header(stamp=Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000)), frame_id="")
+            msg = JointState(header=header, name=NAMES, position=qi, velocity=qdi, effort=np.zeros(0))
+            w.write(conn, int(ns) + 3_000_000, TS.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory):
+    """root/ holding six bags; ``good`` the four analysable ones."""
+    root = tmp_path_factory.mktemp("fleet")
+    (root / "shift2").mkdir()
+    good = [
+        velkin_bag(root / "arm1", 1500, -0.35, 0.45),  # through the wrist singularity
+        velkin_bag(root / "arm2", 1200, 0.2, 0.9, max_bag_size=60_000),  # split into several .mcap files
+        rosbags_bag(root / "shift2" / "arm3", 900, -0.6, -0.02),
+    ]
+    rosbags_bag(root / "tmp_loose", 600, 0.05, 0.5)
+    loose = root / "shift2" / "arm4.mcap"  # a lone .mcap file, not a bag directory
+    os.replace(next((root / "tmp_loose").glob("*.mcap")), loose)
+    for f in (root / "tmp_loose").iterdir():
+        f.unlink()
+    (root / "tmp_loose").rmdir()
+    good.append(str(loose))
+    corrupt = root / "shift2" / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "corrupt_0.mcap").write_bytes(b"\x89MCAP0\r\n" + os.urandom(4000))
+    nodesc = rosbags_bag(root / "nodesc", 300, 0.1, 0.2, description=False)
+    return {"root": str(root), "good": good, "corrupt": str(corrupt), "nodesc": nodesc}
+
+
+def analyse(capsys, *argv):
+    code = main(["analyze", *map(str, argv)])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def singles(fleet):
+    """Single-bag `velkin analyze BAG --json` of every bag (in a subprocess-free run): {path: dict or error line}."""
+    results = {}
+    for path in fleet["good"] + [fleet["corrupt"], fleet["nodesc"]]:
+        stdout, stderr = io.StringIO(), io.StringIO()
+        from contextlib import redirect_stderr, redirect_stdout
+
+        with redirect_stdout(stdout), redirect_stderr(stderr):
+            code = main(["analyze", path, "--json", "--quiet"])
+        if code == 0:
+            results[path] = json.loads(stdout.getvalue())
+        else:
+            assert code == 2
+            results[path] = stderr.getvalue().strip().removeprefix("velkin analyze: error: ")
+    return results
+
+
+def check_rows_equal_singles(d, fleet, singles):
+    """Every bag of the fleet JSON equals its single-bag analysis: the values, or the error."""
+    rows = {b["path"]: b for b in d["bags"]}
+    assert sorted(rows) == sorted(fleet["good"] + [fleet["corrupt"], fleet["nodesc"]])
+    for path, single in singles.items():
+        if isinstance(single, str):
+            assert rows[path]["error"] == single
+            continue
+        assert "error" not in rows[path], rows[path]
+        for key in ROW_KEYS:
+            assert rows[path][key] == single[key], (path, key)
+        assert rows[path]["near_singular_interval_count"] == single["near_singular_interval_count"]
+    assert d["totals"]["bags"] == 6 and d["totals"]["failed"] == 2
+    assert d["totals"]["samples"] == sum(singles[p]["samples"] for p in fleet["good"]) == 1500 + 1200 + 900 + 600
+
+
+def test_bag_arguments_expand_directories_globs_and_files(fleet):
+    root = fleet["root"]
+    everything = expand_bag_arguments([root])
+    assert sorted(everything) == sorted(fleet["good"] + [fleet["corrupt"], fleet["nodesc"]])
+    assert expand_bag_arguments([fleet["good"][1]]) == [fleet["good"][1]]  # a split bag is one bag
+    assert expand_bag_arguments([os.path.join(root, "shift2", "*")]) == sorted(
+        [fleet["good"][2], fleet["good"][3], fleet["corrupt"]]
+    )
+    assert sorted(expand_bag_arguments([root + "/**/*.mcap"])) == sorted(everything)  # splits stand for their bag
+    assert expand_bag_arguments([fleet["good"][0], root + "/arm1/", fleet["good"][0]]) == [fleet["good"][0]]
+    with pytest.raises(velkin_core.errors.VelkinError, match="matches no file"):
+        expand_bag_arguments([root + "/nothing*"])
+
+
+def test_single_bag_runs_in_process_without_dask_and_reads_the_recorded_robot(fleet, singles):
+    script = (
+        "import sys; from velkin_nodes.cli import main; code = main(['analyze', sys.argv[1], '--json']); "
+        "assert 'dask' not in sys.modules and 'distributed' not in sys.modules, 'dask imported'; sys.exit(code)"
+    )
+    proc = subprocess.run([sys.executable, "-c", script, fleet["good"][0]], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(proc.stdout)
+    assert d["robot_source"] == "/robot_description topic" and d["robot"] == "ur5e"
+    with_robot = singles[fleet["good"][0]]
+    assert d["near_singular_intervals"] == with_robot["near_singular_intervals"] and d["samples"] == 1500
+    assert "no /robot_description topic" in singles[fleet["nodesc"]] and "--robot" in singles[fleet["nodesc"]]
+
+
+def test_recorded_robot_equals_the_built_in_one(capsys, fleet, singles):
+    code, out, err = analyse(capsys, fleet["good"][0], "--robot", "ur5e", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["robot_source"] == "--robot"
+    recorded = singles[fleet["good"][0]]
+    for key in ("samples", "duration", "manipulability_min", "t_manipulability_min", "condition_number_max", "joint_velocity_max"):
+        assert d[key] == pytest.approx(recorded[key], rel=1e-6, abs=1e-12), key  # kappa near 5e4 amplifies 1e-16
+    np.testing.assert_allclose(d["near_singular_intervals"], recorded["near_singular_intervals"], rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def local_run(fleet, tmp_path_factory):
+    """One fleet job on a LocalCluster of 2 workers with --json and --out: (exit code, JSON, out dir)."""
+    out_dir = tmp_path_factory.mktemp("fleet_out")
+    stdout = io.StringIO()
+    from contextlib import redirect_stdout
+
+    with redirect_stdout(stdout):
+        code = main(["analyze", fleet["root"], "--workers", "2", "--json", "--out", str(out_dir)])
+    return code, json.loads(stdout.getvalue()), out_dir
+
+
+def test_local_cluster_rows_equal_single_bag_runs(fleet, singles, local_run):
+    code, d, _ = local_run
+    assert code == 1  # two bags failed
+    check_rows_equal_singles(d, fleet, singles)
+    good = [b for b in d["bags"] if "error" not in b]
+    for b in good:
+        assert b["robot_source"] == "/robot_description topic" and b["bytes"] > 0
+        expected = sum(b - a for a, b in singles[b["path"]]["near_singular_intervals"])
+        assert b["near_singular_time"] == pytest.approx(expected, abs=1e-12)
+    assert d["totals"]["near_singular_time"] == pytest.approx(sum(b["near_singular_time"] for b in good))
+    assert d["totals"]["duration"] == pytest.approx(sum(b["duration"] for b in good))
+    hist = d["sigma_min_histogram"]
+    assert len(hist["edges"]) == len(hist["counts"]) + 1 and sum(hist["counts"]) == d["totals"]["samples"]
+
+
+def test_worst_events_and_sigma_histogram_agree_with_the_bags(fleet, singles, local_run):
+    _, d, _ = local_run
+    events = [
+        (e["sigma_min"], path, e["t_sigma_min"])
+        for path in fleet["good"]
+        for e in singles[path]["near_singular_events"]
+    ]
+    assert events, "the fixture must cross a singularity"
+    expected = sorted(events)[:20]
+    assert [(e["sigma_min"], e["bag"], e["t_sigma_min"]) for e in d["worst_events"]] == expected
+    assert d["worst_events"][0]["class"] == "wrist"
+    edges, counts = np.array(d["sigma_min_histogram"]["edges"]), np.array(d["sigma_min_histogram"]["counts"])
+    # the samples below the threshold fall in the bins below it: at least one per near-singular interval
+    below = counts[edges[1:] <= 0.05].sum()
+    assert below >= len(events)
+
+
+def test_out_writes_fleet_files_and_one_report_per_bag(local_run):
+    _, d, out_dir = local_run
+    md = (out_dir / "fleet.md").read_text()
+    assert json.loads((out_dir / "fleet.json").read_text())["totals"] == d["totals"]
+    for name in ("sigma_min_per_bag.png", "sigma_min_distribution.png", "near_singular_time.png"):
+        data = (out_dir / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and f"({name})" in md
+    reports = sorted(out_dir.glob("bags/*/report.md"))
+    assert len(reports) == 4
+    for r in reports:
+        assert "## Singularities" in r.read_text()
+        assert all((r.parent / p).stat().st_size > 1000 for p in ("singularity.png", "joints.png", "tool_path.png"))
+        assert f"({r.parent.name}/report.md)" in md or f"(bags/{r.parent.name}/report.md)" in md
+    assert "worst near-singular events" in md and "no /robot_description topic" in md
+
+
+def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, monkeypatch):
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    fake = Terminal()
+    monkeypatch.setattr("sys.stderr", fake)
+    code = main(["analyze", *fleet["good"], fleet["corrupt"], "--workers", "2"])
+    out = capsys.readouterr().out
+    assert code == 1
+    lines = out.splitlines()
+    assert lines[0].startswith("fleet: 5 bags (1 failed), 4200 samples")
+    order = [next(i for i, line in enumerate(lines) if line.startswith(p)) for p in fleet["good"]]
+    # arm1 crosses q5 = 0, arm3 ends 0.02 rad from it, arm4 starts 0.05 from it, arm2 stays >= 0.2 away
+    assert order[0] < order[2] < order[3] < order[1]
+    assert "failed:" in out and fleet["corrupt"] in out.split("failed:")[1]
+    assert "6/5" not in fake.getvalue() and "5/5 bags" in fake.getvalue() and " MB" in fake.getvalue()
+
+
+def test_worker_killed_mid_job_is_retried_and_the_result_complete(fleet, singles):
+    from distributed import Client, LocalCluster
+
+    from velkin_nodes.commands.analyze import BagOptions
+    from velkin_nodes.fleet import analyse_fleet
+
+    paths = expand_bag_arguments([fleet["root"]])
+    killed = {}
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0")
+    with cluster, Client(cluster) as client:
+        client.wait_for_workers(2)
+        pids = client.run(os.getpid)  # worker address -> pid
+
+        def kill_a_busy_worker():
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and not killed:
+                for address, keys in client.processing().items():
+                    if keys and address in pids:
+                        os.kill(pids[address], signal.SIGKILL)
+                        killed[address] = list(keys)
+                        return
+                time.sleep(0.002)
+
+        killer = threading.Thread(target=kill_a_busy_worker)
+        killer.start()
+        rows = analyse_fleet(paths, None, BagOptions(), client)
+        killer.join()
+        assert killed, "no worker was seen processing a task"
+        [keys] = killed.values()
+        story = client.story(*keys)  # the scheduler's transitions: (who, key, start, finish, recs, stimulus, time)
+        for key in keys:
+            transitions = [e for e in story if e[0] == "scheduler" and e[1] == key]
+            assert any(e[2] == "processing" and e[5].startswith("handle-worker-cleanup") for e in transitions), key
+            assert transitions[-1][3] == "memory", key  # then computed on a live worker
+    d = {"bags": rows, "totals": {"bags": len(rows), "failed": sum("error" in r for r in rows),
+                                  "samples": sum(r.get("samples", 0) for r in rows)}}
+    check_rows_equal_singles(d, fleet, singles)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_scheduler_and_workers_started_from_the_command_line(fleet, singles, tmp_path):
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    local = ["--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0"]
+    procs = [
+        subprocess.Popen([DASK, "scheduler", "--port", str(port), *local],
+                         stdout=subprocess.DEVNULL, stderr=open(tmp_path / "scheduler.log", "w"))
+    ]
+    try:
+        procs.append(subprocess.Popen([DASK, "worker", address, "--nworkers", "2", "--nthreads", "1", *local],
+                                      stdout=subprocess.DEVNULL, stderr=open(tmp_path / "worker.log", "w")))
+        velkin = subprocess.run(
+            [sys.executable, "-m", "velkin_nodes.cli", "analyze", fleet["root"], "--scheduler", address, "--json"],
+            capture_output=True, text=True, timeout=180,
+        )
+        assert velkin.returncode == 1, velkin.stderr
+        check_rows_equal_singles(json.loads(velkin.stdout), fleet, singles)
+    finally:
+        for p in reversed(procs):
+            p.send_signal(signal.SIGINT)
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def test_unreachable_scheduler_and_bad_workers_are_input_errors(capsys, fleet, monkeypatch):
+    monkeypatch.setattr("velkin_nodes.fleet.CONNECT_TIMEOUT", 1.0)
+    code, _, err = analyse(capsys, fleet["good"][0], fleet["good"][1], "--workers", "0")
+    assert code == 2 and "--workers" in err
+    code, _, err = analyse(capsys, fleet["good"][0], fleet["good"][1], "--scheduler", f"tcp://127.0.0.1:{free_port()}")
+    assert code == 2 and "--scheduler" in err
