@@ -186,6 +186,8 @@ def test_recorded_robot_equals_the_built_in_one(capsys, fleet, singles):
     assert code == 0, err
     d = json.loads(out)
     assert d["robot_source"] == "--robot"
+    code, out, _ = analyse(capsys, fleet["good"][0])
+    assert code == 0 and "robot ur5e from the bag's /robot_description topic" in out.splitlines()[0]
     recorded = singles[fleet["good"][0]]
     for key in ("samples", "duration", "manipulability_min", "t_manipulability_min", "condition_number_max", "joint_velocity_max"):
         assert d[key] == pytest.approx(recorded[key], rel=1e-6, abs=1e-12), key  # kappa near 5e4 amplifies 1e-16
@@ -272,15 +274,12 @@ def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, mo
 
 
 def test_worker_killed_mid_job_is_retried_and_the_result_complete(fleet, singles):
-    from distributed import Client, LocalCluster
-
     from velkin_nodes.commands.analyze import BagOptions
-    from velkin_nodes.fleet import analyse_fleet
+    from velkin_nodes.fleet import analyse_fleet, fleet_client
 
     paths = expand_bag_arguments([fleet["root"]])
     killed = {}
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0")
-    with cluster, Client(cluster) as client:
+    with fleet_client(2) as client:
         client.wait_for_workers(2)
         pids = client.run(os.getpid)  # worker address -> pid
 
@@ -320,12 +319,14 @@ def test_scheduler_and_workers_started_from_the_command_line(fleet, singles, tmp
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     local = ["--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0"]
+    env = dict(os.environ, DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON="{'MALLOC_TRIM_THRESHOLD_': None}")  # README
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)  # a nanny in this process may have set it here (its pre-spawn-environ)
     procs = [
         subprocess.Popen([DASK, "scheduler", "--port", str(port), *local],
                          stdout=subprocess.DEVNULL, stderr=open(tmp_path / "scheduler.log", "w"))
     ]
     try:
-        procs.append(subprocess.Popen([DASK, "worker", address, "--nworkers", "2", "--nthreads", "1", *local],
+        procs.append(subprocess.Popen([DASK, "worker", address, "--nworkers", "2", "--nthreads", "1", *local], env=env,
                                       stdout=subprocess.DEVNULL, stderr=open(tmp_path / "worker.log", "w")))
         velkin = subprocess.run(
             [sys.executable, "-m", "velkin_nodes.cli", "analyze", fleet["root"], "--scheduler", address, "--json"],
@@ -333,6 +334,11 @@ def test_scheduler_and_workers_started_from_the_command_line(fleet, singles, tmp
         )
         assert velkin.returncode == 1, velkin.stderr
         check_rows_equal_singles(json.loads(velkin.stdout), fleet, singles)
+        from distributed import Client
+
+        with Client(address, timeout=30) as client:
+            trim = client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_")
+            assert trim and set(trim.values()) == {None}, trim
     finally:
         for p in reversed(procs):
             p.send_signal(signal.SIGINT)
@@ -342,6 +348,15 @@ def test_scheduler_and_workers_started_from_the_command_line(fleet, singles, tmp
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+def test_local_cluster_workers_run_without_malloc_trim():
+    """Dask's nanny sets MALLOC_TRIM_THRESHOLD_ for its workers, which slows the analysis 1.7x (fleet docstring)."""
+    from velkin_nodes.fleet import fleet_client
+
+    with fleet_client(1) as client:
+        assert list(client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == [None]
+        assert all(w.startswith("tcp://127.0.0.1:") for w in client.scheduler_info()["workers"])
 
 
 def test_unreachable_scheduler_and_bad_workers_are_input_errors(capsys, fleet, monkeypatch):

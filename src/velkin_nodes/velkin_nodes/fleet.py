@@ -10,6 +10,11 @@ rerun on the others by the Dask scheduler (up to ``distributed.scheduler.allowed
 ``--workers N`` starts a LocalCluster of N single-threaded worker processes bound to 127.0.0.1 (its HTTP
 servers, the dashboard among them, on 127.0.0.1 with ports the system picks); ``--scheduler ADDRESS`` connects to a running cluster, whose workers must import velkin and read the
 bags at the same paths.
+
+Dask's nanny starts worker processes with MALLOC_TRIM_THRESHOLD_=65536 (``distributed.nanny.pre-spawn-environ``).
+Setting it turns off glibc's dynamic mmap threshold, so every large numpy temporary is mapped and unmapped
+again: the analysis then runs 1.7x slower (measured on a 100,000-message bag). ``UNTRIMMED`` removes it for the
+LocalCluster's workers; the README gives the same setting for `dask worker`.
 """
 
 import logging
@@ -20,6 +25,7 @@ import time
 import uuid
 from contextlib import contextmanager
 
+import dask.config
 import numpy as np
 from distributed import Client, LocalCluster, as_completed
 
@@ -32,6 +38,7 @@ from .report import write_report
 SIGMA_BINS = np.logspace(-6, 1, 71)  # σmin histogram edges: 10 bins per decade, 1e-6 .. 10 (outside: end bins)
 WORST_EVENTS = 20  # lowest-σmin near-singular events kept per bag and across the fleet
 CONNECT_TIMEOUT = 10.0  # s to reach a --scheduler
+UNTRIMMED = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}  # see the module docstring
 
 
 class _CountingAnalyzer:
@@ -175,17 +182,16 @@ def fleet_client(workers=None, scheduler=None):
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise VelkinError(f"--workers: expected a positive number of worker processes, got {n}")
-    with (
-        LocalCluster(
+    with dask.config.set(UNTRIMMED):
+        cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
             dashboard_address="127.0.0.1:0",  # None would still bind the scheduler's HTTP server to port 8787
             silence_logs=logging.ERROR,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+        )
+    with cluster, Client(cluster) as client:
         yield client
 
 

@@ -34,7 +34,7 @@ def _bars(path, labels, values, xlabel, title, threshold=None, log=False):
         ax.set_xscale("log")
     if threshold is not None:
         ax.axvline(threshold, color=_EVENT, linestyle="--", linewidth=1, label=f"threshold {threshold:g}")
-        ax.legend(loc="lower right", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
     ax.set_xlabel(xlabel)
     ax.grid(alpha=0.3, axis="x")
     fig.suptitle(title)

@@ -336,8 +336,9 @@ def _fmt(x, spec=".4g"):
 
 def print_summary(d, info):
     """The readable summary on stdout."""
+    source = "" if info["robot_source"] == "--robot" else f" from the bag's {info['robot_source']}"
     print(
-        f"{info['bag']}: {info['joint_topic']}, {d['samples']} samples over {d['duration']:.3f} s, robot {d['robot']} (times from the {info['time_base']})"
+        f"{info['bag']}: {info['joint_topic']}, {d['samples']} samples over {d['duration']:.3f} s, robot {d['robot']}{source} (times from the {info['time_base']})"
     )
     src = d["velocity_source"]
     print(f"velocities: {src['messages']} from the messages, {src['differentiated']} differentiated")
