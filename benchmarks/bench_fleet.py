@@ -13,6 +13,9 @@ velocities and efforts, the wrist passing q5 = 0 every 20 s). Two measurements, 
   that no parallelism hides the cost: overhead per bag = (fleet time - single-process time) / bags. Target:
   <= 50 ms per bag. The 2-worker time per bag is printed too.
 
+The runs are interleaved (single, fleet, single, ...) so that the load of a shared machine weighs on both alike,
+and the CPU seconds of this process and the workers are printed beside the wall times: equal CPU per message
+means the engine adds no work, and a ratio below the target then comes from the machine's other load.
 Finally one end-to-end `velkin analyze DIR --robot ur5e --workers N --json --quiet` over the throughput bags in a
 subprocess (imports and cluster start-up included), once, for information.
 """
@@ -43,13 +46,19 @@ def make_bags(root, count, messages, robot):
     return paths
 
 
-def median_time(fn):
-    times = []
+def interleaved(client, **runs):
+    """{name: (median wall s, median CPU s)} of each run, the runs interleaved REPEATS times so that a change in the
+    machine's load affects them alike. CPU: this process's plus the workers' (their time.process_time)."""
+    times = {name: [] for name in runs}
     for _ in range(REPEATS):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        for name, fn in runs.items():
+            cpu0 = time.process_time() + sum(client.run(time.process_time).values())
+            t0 = time.perf_counter()
+            fn()
+            wall = time.perf_counter() - t0
+            cpu = time.process_time() + sum(client.run(time.process_time).values()) - cpu0
+            times[name].append((wall, cpu))
+    return {name: tuple(statistics.median(x) for x in zip(*v)) for name, v in times.items()}
 
 
 def single_process(paths, robot):
@@ -91,23 +100,27 @@ def main():
         context, client, startup = started(a.workers)
         try:
             fleet(big[:2], robot, client)  # warm the workers up
-            t_single = median_time(lambda: single_process(big, robot))
-            t_fleet = median_time(lambda: fleet(big, robot, client))
-            small_fleet2 = median_time(lambda: fleet(small, robot, client))
+            big_runs = interleaved(
+                client, single=lambda: single_process(big, robot), fleet=lambda: fleet(big, robot, client)
+            )
+            (small_fleet2, _), = interleaved(client, fleet=lambda: fleet(small, robot, client)).values()
         finally:
             context.__exit__(None, None, None)
         total = 8 * big_n
+        (t_single, cpu_single), (t_fleet, cpu_fleet) = big_runs["single"], big_runs["fleet"]
         print(f"LocalCluster of {a.workers} workers: started in {startup:.2f} s")
-        print(f"throughput, 8 x {big_n:,} messages (median of {REPEATS}):")
-        print(f"  single process : {t_single:7.2f} s  {total / t_single:10,.0f} msg/s")
-        print(f"  fleet, {a.workers} workers: {t_fleet:7.2f} s  {total / t_fleet:10,.0f} msg/s")
+        print(f"throughput, 8 x {big_n:,} messages (median of {REPEATS}, interleaved):")
+        print(f"  single process : {t_single:7.2f} s  {total / t_single:10,.0f} msg/s   CPU {cpu_single:6.2f} s")
+        print(f"  fleet, {a.workers} workers: {t_fleet:7.2f} s  {total / t_fleet:10,.0f} msg/s   CPU {cpu_fleet:6.2f} s")
         print(f"  ratio          : {t_single / t_fleet:.2f}x   (target >= 1.7x with 2 workers)")
 
         context, client, _ = started(1)
         try:
             fleet(small[:4], robot, client)
-            t_small_single = median_time(lambda: single_process(small, robot))
-            t_small_fleet1 = median_time(lambda: fleet(small, robot, client))
+            small_runs = interleaved(
+                client, single=lambda: single_process(small, robot), fleet=lambda: fleet(small, robot, client)
+            )
+            t_small_single, t_small_fleet1 = small_runs["single"][0], small_runs["fleet"][0]
         finally:
             context.__exit__(None, None, None)
         per_bag = (t_small_fleet1 - t_small_single) / small_count
@@ -124,6 +137,7 @@ def main():
         wall = time.perf_counter() - t0
         assert proc.returncode == 0, proc.stderr
         print(f"end to end, `velkin analyze DIR --workers {a.workers}` (once): {wall:.2f} s, {total / wall:,.0f} msg/s")
+        print("load average (1, 5, 15 min): %.2f %.2f %.2f on %d cores; a loaded machine lowers the ratio" % (*os.getloadavg(), os.cpu_count()))
     finally:
         if not a.keep:
             shutil.rmtree(root, ignore_errors=True)

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from contextlib import redirect_stderr, redirect_stdout
 
 import numpy as np
 import pytest
@@ -121,12 +122,10 @@ def analyse(capsys, *argv):
 
 @pytest.fixture(scope="module")
 def singles(fleet):
-    """Single-bag `velkin analyze BAG --json` of every bag (in a subprocess-free run): {path: dict or error line}."""
+    """Single-bag `velkin analyze BAG --json` of every bag, in this process: {path: its JSON, or its error line}."""
     results = {}
     for path in fleet["good"] + [fleet["corrupt"], fleet["nodesc"]]:
         stdout, stderr = io.StringIO(), io.StringIO()
-        from contextlib import redirect_stderr, redirect_stdout
-
         with redirect_stdout(stdout), redirect_stderr(stderr):
             code = main(["analyze", path, "--json", "--quiet"])
         if code == 0:
@@ -199,8 +198,6 @@ def local_run(fleet, tmp_path_factory):
     """One fleet job on a LocalCluster of 2 workers with --json and --out: (exit code, JSON, out dir)."""
     out_dir = tmp_path_factory.mktemp("fleet_out")
     stdout = io.StringIO()
-    from contextlib import redirect_stdout
-
     with redirect_stdout(stdout):
         code = main(["analyze", fleet["root"], "--workers", "2", "--json", "--out", str(out_dir)])
     return code, json.loads(stdout.getvalue()), out_dir

@@ -19,6 +19,7 @@ LocalCluster's workers; the README gives the same setting for `dask worker`.
 
 import logging
 import os
+import pathlib
 import sys
 import tempfile
 import time
@@ -121,7 +122,7 @@ def analyse_for_fleet(path, robot, options, with_report):
         if with_report:
             with tempfile.TemporaryDirectory(prefix="velkin-report-") as tmp:
                 files = write_report(tmp, summary, robot, info)
-                row["report_files"] = {os.path.basename(f): open(f, "rb").read() for f in files}
+                row["report_files"] = {os.path.basename(f): pathlib.Path(f).read_bytes() for f in files}
         return row
     except Exception as e:  # one bad bag is reported, never the end of the job
         return {"path": path, "error": one_line(e)}
