@@ -235,7 +235,7 @@ def test_worst_events_and_sigma_histogram_agree_with_the_bags(fleet, singles, lo
     assert below >= len(events)
 
 
-def test_out_writes_fleet_files_and_one_report_per_bag(local_run):
+def test_out_writes_fleet_files_and_one_report_per_bag(capsys, fleet, local_run, tmp_path):
     _, d, out_dir = local_run
     md = (out_dir / "fleet.md").read_text()
     assert json.loads((out_dir / "fleet.json").read_text())["totals"] == d["totals"]
@@ -249,6 +249,9 @@ def test_out_writes_fleet_files_and_one_report_per_bag(local_run):
         assert all((r.parent / p).stat().st_size > 1000 for p in ("singularity.png", "joints.png", "tool_path.png"))
         assert f"({r.parent.name}/report.md)" in md or f"(bags/{r.parent.name}/report.md)" in md
     assert "worst near-singular events" in md and "no /robot_description topic" in md
+    code, _, err = analyse(capsys, fleet["good"][0], "--out", tmp_path / "single")
+    assert code == 0, err
+    assert (out_dir / "bags" / "000_arm1" / "report.md").read_text() == (tmp_path / "single" / "report.md").read_text()
 
 
 def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, monkeypatch):

@@ -78,13 +78,18 @@ def add_parser(sub):
         help="a bag directory, a .mcap file, a directory holding many (searched recursively) or a glob; "
         "several bags run as one fleet job on Dask",
     )
-    add_robot_options(p, required=False)
+    add_robot_options(p, required=False, otherwise="; default: the URDF each bag recorded on /robot_description")
     p.add_argument("--joint-topic", metavar="TOPIC", help="the JointState topic (needed when the bag has several)")
     p.add_argument(
         "--wrench-topic", metavar="TOPIC", help="a WrenchStamped topic for J^T F (default: the bag's only one)"
     )
-    p.add_argument("--out", metavar="DIR", help="write DIR/report.md and PNG plots")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write DIR/report.md and PNG plots; several bags: DIR/fleet.md, fleet.json, fleet plots and each bag's "
+        "report in DIR/bags/NNN_NAME/",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary (or the fleet table)")
     p.add_argument(
         "--sigma-threshold",
         type=float,

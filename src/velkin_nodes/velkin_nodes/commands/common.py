@@ -9,13 +9,13 @@ from velkin_core.errors import VelkinError
 from velkin_core.loader import load_robot
 
 
-def add_robot_options(p, required=True):
-    """--robot SPEC [--base LINK] [--tip LINK]."""
+def add_robot_options(p, required=True, otherwise=""):
+    """--robot SPEC [--base LINK] [--tip LINK]; ``otherwise``: what the help says happens without --robot."""
     p.add_argument(
         "--robot",
         required=required,
         metavar="SPEC",
-        help="built-in name (e.g. ur5e, panda, planar2r), a .urdf file or a DH .yaml file",
+        help="built-in name (e.g. ur5e, panda, planar2r), a .urdf file or a DH .yaml file" + otherwise,
     )
     p.add_argument("--base", metavar="LINK", help="first link of the chain (default: the model's base / URDF root)")
     p.add_argument("--tip", metavar="LINK", help="last link of the chain (default: the model's tool / the URDF's single leaf)")
