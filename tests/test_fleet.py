@@ -178,6 +178,9 @@ def test_single_bag_runs_in_process_without_dask_and_reads_the_recorded_robot(fl
     with_robot = singles[fleet["good"][0]]
     assert d["near_singular_intervals"] == with_robot["near_singular_intervals"] and d["samples"] == 1500
     assert "no /robot_description topic" in singles[fleet["nodesc"]] and "--robot" in singles[fleet["nodesc"]]
+    proc = subprocess.run([sys.executable, "-m", "velkin_nodes.cli", "analyze", fleet["good"][0], "--tip", "no_such_link"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "recorded on /robot_description" in proc.stderr and "no_such_link" in proc.stderr
 
 
 def test_recorded_robot_equals_the_built_in_one(capsys, fleet, singles):
@@ -302,8 +305,9 @@ def test_worker_killed_mid_job_is_retried_and_the_result_complete(fleet, singles
         story = client.story(*keys)  # the scheduler's transitions: (who, key, start, finish, recs, stimulus, time)
         for key in keys:
             transitions = [e for e in story if e[0] == "scheduler" and e[1] == key]
-            assert any(e[2] == "processing" and e[5].startswith("handle-worker-cleanup") for e in transitions), key
-            assert transitions[-1][3] == "memory", key  # then computed on a live worker
+            lost = [i for i, e in enumerate(transitions) if e[2] == "processing" and e[5].startswith("handle-worker-cleanup")]
+            assert lost, key  # the scheduler took the task back from the dead worker
+            assert any(e[3] == "memory" for e in transitions[lost[0]:]), key  # then it was computed on a live one
     d = {"bags": rows, "totals": {"bags": len(rows), "failed": sum("error" in r for r in rows),
                                   "samples": sum(r.get("samples", 0) for r in rows)}}
     check_rows_equal_singles(d, fleet, singles)

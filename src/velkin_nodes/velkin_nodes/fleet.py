@@ -3,8 +3,8 @@
 One task per bag (``analyse_for_fleet``) runs the single-bag analysis (commands.analyze.analyse_bag,
 streaming the bag chunk by chunk with bounded memory) on a worker and sends back a small summary: the
 row of the fleet table, the bag's 20 lowest-σmin near-singular events, a histogram of σmin over its samples
-in the fixed bins ``SIGMA_BINS`` and, with --out, the bytes of its report files. Samples never leave the
-worker. A bag that cannot be analysed comes back as {"path", "error"}; a worker that dies has its tasks
+in the fixed bins ``SIGMA_BINS`` and, with --out, the bytes of its report files (written by the client as they
+arrive, so the workers need no shared file system for them). Samples never leave the worker. A bag that cannot be analysed comes back as {"path", "error"}; a worker that dies has its tasks
 rerun on the others by the Dask scheduler (up to ``distributed.scheduler.allowed-failures`` deaths per task).
 
 ``--workers N`` starts a LocalCluster of N single-threaded worker processes bound to 127.0.0.1 (its HTTP
@@ -196,23 +196,32 @@ def fleet_client(workers=None, scheduler=None):
         yield client
 
 
-def analyse_fleet(paths, robot, options, client, with_report=False, progress=None):
+def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None):
     """Rows (bag_row or error) of every bag in ``paths``, in that order, analysed on ``client``'s cluster.
-    ``robot``: one Robot for every bag, or None for each bag's recorded description."""
+    ``robot``: one Robot for every bag, or None for each bag's recorded description. ``report_dir``: each bag's
+    report is written there as soon as its row arrives (fleet_report.write_bag_report), so the client never holds
+    more than one bag's report files."""
+    from .fleet_report import write_bag_report
+
     sizes = [bag_bytes(p) for p in paths]
     job = uuid.uuid4().hex[:8]
-    futures = {
-        client.submit(analyse_for_fleet, p, robot, options, with_report, key=f"velkin-analyze-{job}-{k}", pure=False): k
+    futures = [
+        client.submit(analyse_for_fleet, p, robot, options, report_dir is not None, key=f"velkin-analyze-{job}-{k}", pure=False)
         for k, p in enumerate(paths)
-    }
+    ]
+    index = {f.key: k for k, f in enumerate(futures)}
     rows = [None] * len(paths)
     for future in as_completed(futures):
-        k = futures[future]
+        k = index[future.key]
         try:
             rows[k] = future.result()
         except Exception as e:  # e.g. KilledWorker: the task killed every worker it ran on
             rows[k] = {"path": paths[k], "error": f"the task failed on the cluster: {one_line(e)}"}
+        future.release()  # the workers drop the result
+        futures[k] = None
         rows[k]["bytes"] = sizes[k]
+        if report_dir is not None and "report_files" in rows[k]:
+            write_bag_report(report_dir, k, rows[k])
         if progress is not None:
             progress.advance(sizes[k], "error" in rows[k])
     return rows
@@ -226,12 +235,12 @@ def run_fleet(paths, robot, options, args):
     progress = FleetProgress(len(paths), sum(bag_bytes(p) for p in paths), not args.quiet)
     try:
         with fleet_client(args.workers, args.scheduler) as client:
-            rows = analyse_fleet(paths, robot, options, client, with_report=bool(args.out), progress=progress)
+            rows = analyse_fleet(paths, robot, options, client, report_dir=args.out, progress=progress)
     finally:
         progress.close()
     result = fleet_report.fleet_result(rows, options.sigma_threshold)
     if args.out:
-        result["report_files"] = fleet_report.write_fleet(args.out, result, rows)
+        result["report_files"] = fleet_report.write_fleet(args.out, result)
     if args.json:
         print_json(result)
     else:

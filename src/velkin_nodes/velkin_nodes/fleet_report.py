@@ -1,6 +1,6 @@
 """What a fleet job prints and writes: the JSON object (``fleet_result``), the table on stdout
-(``fleet_table``) and, with --out DIR, ``write_fleet``: fleet.md, fleet.json, the fleet plots
-(fleet_plots) and each bag's own report (report.md and plots, as single-bag --out) under DIR/bags/.
+(``fleet_table``) and, with --out DIR, each bag's own report (report.md and plots, as single-bag --out) under
+DIR/bags/NNN_NAME/ (``write_bag_report``) and ``write_fleet``: fleet.md, fleet.json and the fleet plots (fleet_plots).
 
 "Worst first" orders the bags by their smallest σmin (the distance to a singularity the
 near-singular threshold is defined on); bags that could not be analysed follow, with their error.
@@ -32,6 +32,7 @@ ENTRY_KEYS = (
     "joint_velocity_max",
     "notes",
     "bytes",
+    "report",
 )
 
 
@@ -52,7 +53,7 @@ def fleet_result(rows, sigma_threshold):
     ``sigma_min_histogram`` (fixed ``edges``, ``counts`` over every analysed sample)."""
     ok = [r for r in rows if "error" not in r]
     bags = [
-        {"path": r["path"], "bytes": r["bytes"], "error": r["error"]} if "error" in r else {k: r[k] for k in ENTRY_KEYS}
+        {"path": r["path"], "bytes": r["bytes"], "error": r["error"]} if "error" in r else {k: r[k] for k in ENTRY_KEYS if k in r}
         for r in rows
     ]
     events = sorted(
@@ -175,29 +176,25 @@ def fleet_markdown(result):
     return "\n".join(out)
 
 
-def _report_dir(k, path):
-    name = os.path.basename(os.path.normpath(path))
-    return os.path.join("bags", f"{k:03d}_{name[:-5] if name.endswith('.mcap') else name}")
+def write_bag_report(out_dir, k, row):
+    """Write the report files of bag number ``k`` (its row's ``report_files``, {name: bytes}) into
+    out_dir/bags/NNN_NAME/ and replace them in the row by ``report`` (its report.md, relative to out_dir)."""
+    name = os.path.basename(os.path.normpath(row["path"]))
+    rel = os.path.join("bags", f"{k:03d}_{name[:-5] if name.endswith('.mcap') else name}")
+    os.makedirs(os.path.join(out_dir, rel), exist_ok=True)
+    for file_name, data in sorted(row.pop("report_files").items()):
+        with open(os.path.join(out_dir, rel, file_name), "wb") as f:
+            f.write(data)
+    row["report"] = os.path.join(rel, "report.md")
 
 
-def write_fleet(out_dir, result, rows):
-    """Write DIR/bags/NNN_NAME/ (each bag's report files, from its row), the fleet plots, fleet.md and fleet.json;
-    sets ``report`` (the bag's report.md, relative to DIR) in result["bags"]. Returns the paths written."""
+def write_fleet(out_dir, result):
+    """Write the fleet plots, fleet.md and fleet.json into out_dir (the bags' reports are already there:
+    write_bag_report). Returns the paths written."""
     from . import fleet_plots
 
     os.makedirs(out_dir, exist_ok=True)
-    written = []
-    for k, (row, entry) in enumerate(zip(rows, result["bags"])):
-        if "report_files" not in row:
-            continue
-        rel = _report_dir(k, row["path"])
-        os.makedirs(os.path.join(out_dir, rel), exist_ok=True)
-        for name, data in sorted(row["report_files"].items()):
-            written.append(os.path.join(out_dir, rel, name))
-            with open(written[-1], "wb") as f:
-                f.write(data)
-        entry["report"] = os.path.join(rel, "report.md")
-    written += fleet_plots.write_plots(out_dir, result, worst_first(result["bags"]))
+    written = fleet_plots.write_plots(out_dir, result, worst_first(result["bags"]))
     for name, text in (("fleet.md", fleet_markdown(result)), ("fleet.json", json_text(result))):
         written.append(os.path.join(out_dir, name))
         with open(written[-1], "w", encoding="utf-8") as f:

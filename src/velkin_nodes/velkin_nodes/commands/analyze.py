@@ -269,7 +269,10 @@ def recorded_robot(reader, options):
     first = next(reader.messages(ROBOT_DESCRIPTION), None)
     if first is None:
         raise VelkinError(f"robot: no --robot given and the bag's {ROBOT_DESCRIPTION} topic has no message; give --robot SPEC")
-    robot = load_robot(first[2].data, base=options.base, tip=options.tip)
+    try:
+        robot = load_robot(first[2].data, base=options.base, tip=options.tip)
+    except VelkinError as e:
+        raise VelkinError(f"the robot description recorded on {ROBOT_DESCRIPTION}: {e}") from None
     note = f"{ROBOT_DESCRIPTION}: {info.count} descriptions recorded, the first used" if info.count > 1 else ""
     return robot, note
 
