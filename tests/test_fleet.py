@@ -264,16 +264,18 @@ def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, mo
 
     fake = Terminal()
     monkeypatch.setattr("sys.stderr", fake)
-    code = main(["analyze", *fleet["good"], fleet["corrupt"], "--workers", "2"])
+    # --robot: one model, loaded here and sent to the workers; the bag without a description is analysed too
+    code = main(["analyze", *fleet["good"], fleet["corrupt"], fleet["nodesc"], "--robot", "ur5e", "--workers", "2"])
     out = capsys.readouterr().out
     assert code == 1
     lines = out.splitlines()
-    assert lines[0].startswith("fleet: 5 bags (1 failed), 4200 samples")
+    assert lines[0].startswith("fleet: 6 bags (1 failed), 4500 samples")
     order = [next(i for i, line in enumerate(lines) if line.startswith(p)) for p in fleet["good"]]
     # arm1 crosses q5 = 0, arm3 ends 0.02 rad from it, arm4 starts 0.05 from it, arm2 stays >= 0.2 away
     assert order[0] < order[2] < order[3] < order[1]
     assert "failed:" in out and fleet["corrupt"] in out.split("failed:")[1]
-    assert "6/5" not in fake.getvalue() and "5/5 bags" in fake.getvalue() and " MB" in fake.getvalue()
+    assert any(line.startswith(fleet["nodesc"]) for line in lines)
+    assert "6/6 bags" in fake.getvalue() and " MB" in fake.getvalue()
 
 
 def test_worker_killed_mid_job_is_retried_and_the_result_complete(fleet, singles):
