@@ -13,7 +13,9 @@ velocities and efforts, the wrist passing q5 = 0 every 20 s). Two measurements, 
   that no parallelism hides the cost: overhead per bag = (fleet time - single-process time) / bags. Target:
   <= 50 ms per bag. The 2-worker time per bag is printed too.
 
-The runs are interleaved (single, fleet, single, ...) so that the load of a shared machine weighs on both alike,
+A control runs too: two independent Python processes without Dask, each analysing half of the bags at once (the
+best any engine can do on this machine at this moment). The runs are interleaved (single, fleet, control, single,
+...) so that the load of a shared machine weighs on both alike,
 and the CPU seconds of this process and the workers are printed beside the wall times: equal CPU per message
 means the engine adds no work, and a ratio below the target then comes from the machine's other load.
 Finally one end-to-end `velkin analyze DIR --robot ur5e --workers N --json --quiet` over the throughput bags in a
@@ -66,6 +68,39 @@ def single_process(paths, robot):
         analyse_bag(p, robot, BagOptions())
 
 
+_CHILD = """
+import sys, time
+from velkin_core import load_robot
+from velkin_nodes.commands.analyze import BagOptions, analyse_bag
+robot = load_robot("ur5e")
+print("ready", flush=True)
+sys.stdin.readline()
+t0 = time.perf_counter()
+for p in sys.argv[1:]:
+    analyse_bag(p, robot, BagOptions())
+print(time.perf_counter() - t0, flush=True)
+"""
+
+
+def two_processes(paths):
+    """The control: two independent Python processes (no Dask), each analysing half of the bags, started together
+    once both have imported velkin. Returns the wall time of the slower one: the machine's own parallel capacity."""
+    children = [
+        subprocess.Popen([sys.executable, "-c", _CHILD, *half], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        for half in (paths[0::2], paths[1::2])
+    ]
+    for c in children:
+        assert c.stdout.readline().strip() == "ready"
+    t0 = time.perf_counter()
+    for c in children:
+        c.stdin.write("go\n")
+        c.stdin.flush()
+    for c in children:
+        c.stdout.readline()
+        assert c.wait() == 0
+    return time.perf_counter() - t0
+
+
 def fleet(paths, robot, client):
     rows = analyse_fleet(paths, robot, BagOptions(), client)
     failed = [r for r in rows if "error" in r]
@@ -101,7 +136,10 @@ def main():
         try:
             fleet(big[:2], robot, client)  # warm the workers up
             big_runs = interleaved(
-                client, single=lambda: single_process(big, robot), fleet=lambda: fleet(big, robot, client)
+                client,
+                single=lambda: single_process(big, robot),
+                fleet=lambda: fleet(big, robot, client),
+                control=lambda: two_processes(big),
             )
             (small_fleet2, _), = interleaved(client, fleet=lambda: fleet(small, robot, client)).values()
         finally:
@@ -113,6 +151,9 @@ def main():
         print(f"  single process : {t_single:7.2f} s  {total / t_single:10,.0f} msg/s   CPU {cpu_single:6.2f} s")
         print(f"  fleet, {a.workers} workers: {t_fleet:7.2f} s  {total / t_fleet:10,.0f} msg/s   CPU {cpu_fleet:6.2f} s")
         print(f"  ratio          : {t_single / t_fleet:.2f}x   (target >= 1.7x with 2 workers)")
+        t_control = big_runs["control"][0]
+        print(f"  control: 2 plain processes, no Dask: {t_control:7.2f} s  {total / t_control:10,.0f} msg/s, "
+              f"{t_single / t_control:.2f}x: what this machine allows now; the fleet reaches {t_control / t_fleet:.0%} of it")
 
         context, client, _ = started(1)
         try:
