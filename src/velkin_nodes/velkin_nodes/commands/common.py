@@ -9,13 +9,13 @@ from velkin_core.errors import VelkinError
 from velkin_core.loader import load_robot
 
 
-def add_robot_options(p, required=True):
-    """--robot SPEC [--base LINK] [--tip LINK]."""
+def add_robot_options(p, required=True, otherwise=""):
+    """--robot SPEC [--base LINK] [--tip LINK]; ``otherwise``: what the help says happens without --robot."""
     p.add_argument(
         "--robot",
         required=required,
         metavar="SPEC",
-        help="built-in name (e.g. ur5e, panda, planar2r), a .urdf file or a DH .yaml file",
+        help="built-in name (e.g. ur5e, panda, planar2r), a .urdf file or a DH .yaml file" + otherwise,
     )
     p.add_argument("--base", metavar="LINK", help="first link of the chain (default: the model's base / URDF root)")
     p.add_argument("--tip", metavar="LINK", help="last link of the chain (default: the model's tool / the URDF's single leaf)")
@@ -54,9 +54,14 @@ def parse_q(text, robot):
     return values
 
 
+def json_text(obj):
+    """``obj`` as JSON text; non-finite numbers become null (JSON has no inf), numpy values plain numbers."""
+    return json.dumps(_finite(obj))
+
+
 def print_json(obj):
-    """One JSON object on stdout; non-finite numbers become null (JSON has no inf)."""
-    print(json.dumps(_finite(obj)))
+    """One JSON object on stdout (json_text)."""
+    print(json_text(obj))
 
 
 def _finite(x):
