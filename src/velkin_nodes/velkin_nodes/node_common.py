@@ -10,9 +10,14 @@ Robot model, in this order (README, "Node reference"):
 ``base_link`` and ``tip_link`` select the chain. Changing any of these four at run time reloads the model; a
 value that does not load is rejected by the parameter callback, and the node keeps its current model.
 
-Every parameter is declared with a description and, where numeric, a range (rclpy enforces descriptor ranges);
-choices, finiteness and node-specific checks are validated in one on-set callback, and applied in one post-set
-callback. Integers given for floating-point parameters (``-p rate:=100``) are accepted as floats.
+Every parameter is declared statically typed (rclpy refuses a value of another type), with a description and,
+where numeric, a range (rclpy enforces descriptor ranges); choices, finiteness and node-specific checks are
+validated in one on-set callback, and applied in one post-set callback. Integers given for floating-point
+parameters (``-p rate:=100``, ``-p initial_positions:=[0,-1,1,0,1,0]``) are taken as floats. The same checks run
+on the values given at start (``-p``, ``--params-file``) as on run-time changes, the model-dependent ones once
+the model is loaded; a value refused at start raises ParameterError (run_node: one line on stderr, exit status 2).
+A list parameter whose default is empty starts uninitialised (rclpy cannot hold a typed empty list through a
+declaration) and reads as ``[]``.
 
 Malformed input (NaN, wrong lengths, missing or unknown joints, unknown frame_id) goes through ``drop()``:
 counted per reason, warned about at most once per ``warn_period`` per reason, and reported on ``/diagnostics``.
@@ -21,6 +26,7 @@ counted per reason, warned about at most once per ``warn_period`` per reason, an
 import gc
 import math
 import os
+import signal
 import sys
 import time
 from collections import Counter
@@ -31,6 +37,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -51,6 +58,23 @@ ROBOT_DESCRIPTION_QOS = QoSProfile(
 DEFAULT_QOS = 10
 
 MODEL_PARAMS = ("robot_description", "robot", "base_link", "tip_link")
+NAME_CHECK_DELAY = 1.0  # s after start: the graph is checked for another node of the same name
+
+
+T = Parameter.Type
+_PARAM_TYPES = {bool: T.BOOL, int: T.INTEGER, float: T.DOUBLE, str: T.STRING}
+_LIST_TYPES = {float: T.DOUBLE_ARRAY, str: T.STRING_ARRAY}
+_TYPE_WORDS = {T.BOOL: "true or false", T.INTEGER: "an integer", T.DOUBLE: "a number", T.STRING: "a string",
+               T.DOUBLE_ARRAY: "a list of numbers", T.STRING_ARRAY: "a list of strings"}
+
+
+class ParameterError(InvalidParameterValueException):
+    """A parameter value the node cannot start with; str() is one line naming the parameter, the value given and
+    what is expected."""
+
+    def __init__(self, name, value, message):
+        Exception.__init__(self, message)
+        self.name, self.value = name, value
 
 
 @dataclass
@@ -58,10 +82,13 @@ class ParamSpec:
     name: str
     default: object
     description: str
+    type_: Parameter.Type
+    expected: str  # what a valid value is, for error messages: "a number in [1.0, 5000.0]"
     choices: tuple | None = None
     validate: object = None  # callable(value) -> error string or None
     apply: object = None  # callable(value), after a successful run-time change
     list_of: type | None = None  # float or str for list parameters
+    numbers_as_text: bool = False  # a string parameter that also takes a number (given as an int or a double)
 
 
 class VelkinNode(Node):
@@ -78,7 +105,7 @@ class VelkinNode(Node):
         kwargs.setdefault("automatically_declare_parameters_from_overrides", False)
         super().__init__(node_name or self.NODE_NAME, **kwargs)
         self._specs = {}
-        self._pending = {}
+        self._pending_values = {}
         self._started = False
         self.p = SimpleNamespace()
         self.counters = Counter()
@@ -122,107 +149,141 @@ class VelkinNode(Node):
             )
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DEFAULT_QOS)
         self._restart_diagnostics()
+        # Discovery takes a moment: look for a namesake once the graph has had time to fill.
+        self._name_check = self.create_timer(NAME_CHECK_DELAY, self._warn_if_name_taken)
+
+    def _warn_if_name_taken(self):
+        """Warn (once) when another node on the graph has this node's fully qualified name."""
+        self.destroy_timer(self._name_check)
+        key = (self.get_name(), self.get_namespace())
+        if self.get_node_names_and_namespaces().count(key) > 1:
+            self.get_logger().warning(
+                f"another node is named {self.get_fully_qualified_name()} on this ROS domain: parameter services, "
+                "private topics and diagnostics of the two are mixed up; give one of them another name (-r __node:=...)"
+            )
 
     # ------------------------------------------------------------------ parameters
 
-    def declare(self, name, default, description, *, range=None, step=0.0, choices=None, validate=None, apply=None, read_only=False, list_of=None):
-        """Declare a parameter with a descriptor; returns its value, also kept as ``self.p.<name>``.
+    def declare(self, name, default, description, *, range=None, step=0.0, choices=None, validate=None, apply=None,
+                read_only=False, list_of=None, numbers_as_text=False):
+        """Declare a statically typed parameter with a descriptor; returns its value, also kept as ``self.p.<name>``.
 
-        range: (low, high), in the descriptor and enforced by rclpy; choices: allowed values; validate(value) ->
-        an error message or None; apply(value) runs after a run-time change. List parameters give ``list_of``
-        (float or str) and are declared with dynamic typing, since ROS has no typed empty list; their element
-        type is checked here.
+        The type is the default's (``list_of``: float or str for list parameters). range: (low, high), in the
+        descriptor and enforced by rclpy; choices: allowed values; validate(value) -> an error message or None
+        (it may use ``self.robot``: at start it runs again once the model is loaded); apply(value) runs after a
+        run-time change. A value given at start that is refused raises ParameterError.
         """
         if isinstance(default, list) and list_of is None:
             raise TypeError(f"{name}: list parameters need list_of=float or str")
-        spec = ParamSpec(name, default, description, tuple(choices) if choices else None, validate, apply, list_of)
-        self._specs[name] = spec
+        type_ = _LIST_TYPES[list_of] if list_of is not None else _PARAM_TYPES[type(default)]
         d = ParameterDescriptor(description=description, read_only=read_only)
         constraints = []
         if range is not None:
             lo, hi = range
-            if isinstance(default, int) and not isinstance(default, bool):
+            if type_ == T.INTEGER:
                 d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=int(step))]
             else:
                 d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=float(step))]
             constraints.append(f"in [{lo}, {hi}]")
         if choices:
             constraints.append("one of: " + ", ".join(str(c) for c in choices))
-        if list_of is not None:
-            d.dynamic_typing = True
-            constraints.append(f"a list of {'numbers' if list_of is float else 'strings'}")
         if constraints:
             d.additional_constraints = "; ".join(constraints)
-        value = self._override_value(name, spec)
-        self.declare_parameter(name, default if value is None else value, d, ignore_override=True)
-        setattr(self.p, name, self._typed(spec, self.get_parameter(name).value))
+        expected = " ".join([_TYPE_WORDS[type_] + (" (or a number)" if numbers_as_text else "")] + constraints[:1])
+        if choices:
+            expected = constraints[-1]
+        spec = ParamSpec(name, default, description, type_, expected, tuple(choices) if choices else None, validate, apply,
+                         list_of, numbers_as_text)
+        self._specs[name] = spec
+        overrides = self._parameter_overrides  # -p and --params-file values, as rclpy parsed them
+        given = overrides.get(name)
+        if given is not None:
+            overrides[name] = self._converted(spec, given, declaring=True)
+        try:
+            # A typed empty list cannot be a declaration default in rclpy: declare by type (uninitialised = []).
+            self.declare_parameter(name, type_ if default == [] else default, d)
+        except InvalidParameterTypeException:
+            raise ParameterError(name, given.value, f"parameter {name}={_shown(given)}: expected {expected}") from None
+        except InvalidParameterValueException as e:
+            raise ParameterError(name, given.value if given else default, self._rejection(spec, given.value if given else default,
+                                                                                        str(e))) from None
         return getattr(self.p, name)
 
-    def _override_value(self, name, spec):
-        """The value given with -p / --params-file (int -> float for float parameters), or None."""
-        overrides = getattr(self, "_parameter_overrides", {})
-        if name not in overrides:
-            return None
-        value = overrides[name].value
-        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
-            return float(value)
-        return _plain(value)
+    @staticmethod
+    def _rejection(spec, value, reason):
+        """One line: the parameter, the value and what was wrong / expected (reason: rclpy's or a check's)."""
+        detail = reason.split("Reason: ", 1)[-1].removesuffix(f": {spec.name}")
+        if detail.startswith(f"{spec.name}: "):
+            detail = detail[len(spec.name) + 2:]
+        elif detail.startswith("Parameter ") and "out of range" in detail:
+            detail = f"out of range, expected {spec.expected}"
+        return f"parameter {spec.name}={_plain(value)!r}: {detail}"
+
+    def _converted(self, spec, param, declaring=False):
+        """param as the declared type where the value means the same: an integer (list) given for a double
+        (list), a number for a parameter that takes text or a number; an empty list (rclpy: not set / bytes) is
+        the declared list type at run time and not set at declaration."""
+        t, value = param.type_, param.value
+        if spec.type_ == T.DOUBLE and t == T.INTEGER:
+            return Parameter(param.name, T.DOUBLE, float(value))
+        if spec.type_ == T.DOUBLE_ARRAY and t == T.INTEGER_ARRAY:
+            return Parameter(param.name, T.DOUBLE_ARRAY, [float(v) for v in value])
+        if spec.numbers_as_text and t in (T.INTEGER, T.DOUBLE):
+            return Parameter(param.name, T.STRING, str(value))
+        if spec.list_of is not None and (t == T.NOT_SET or (t == T.BYTE_ARRAY and len(value) == 0)):
+            return Parameter(param.name, T.NOT_SET) if declaring else Parameter(param.name, spec.type_, [])
+        return param
 
     @staticmethod
     def _typed(spec, value):
         value = _plain(value)
         if spec.list_of is not None:
-            if value is None or isinstance(value, (bytes, bytearray)) or value == []:
-                return []
-            return [spec.list_of(v) for v in value]
+            return [] if value is None else [spec.list_of(v) for v in value]
         return value
 
     def _pre_set(self, params):
-        out = []
-        for p in params:
-            spec = self._specs.get(p.name)
-            if spec is not None and isinstance(spec.default, float) and p.type_ == Parameter.Type.INTEGER:
-                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            out.append(p)
-        return out
+        return [self._converted(self._specs[p.name], p) if p.name in self._specs else p for p in params]
 
-    def _type_error(self, spec, value):
-        if spec.list_of is None:
-            return None
-        if not isinstance(value, list):
-            return f"expected a list of {'numbers' if spec.list_of is float else 'strings'}, got {value!r}"
-        for v in value:
-            if spec.list_of is float and (isinstance(v, bool) or not isinstance(v, (int, float))):
-                return f"expected numbers, got {v!r}"
-            if spec.list_of is str and not isinstance(v, str):
-                return f"expected strings, got {v!r}"
-        return None
+    def _check(self, spec, value):
+        """The error message of value for spec (finiteness, choices, the node's check), or None."""
+        value = self._typed(spec, value)
+        if isinstance(value, float) and not math.isfinite(value):
+            return f"must be finite, got {value}"
+        if isinstance(value, list) and any(isinstance(v, float) and not math.isfinite(v) for v in value):
+            return f"values must be finite, got {value}"
+        if spec.choices and value not in spec.choices:
+            return f"{value!r} is not one of {list(spec.choices)}"
+        return spec.validate(value) if spec.validate is not None else None
 
     def _on_set(self, params):
-        self._pending = {p.name: _plain(p.value) for p in params}
+        self._pending_values = {p.name: _plain(p.value) for p in params}
         try:
             for p in params:
                 spec = self._specs.get(p.name)
-                if spec is None:
-                    continue
-                value = _plain(p.value)
-                if spec.list_of is not None and (value is None or isinstance(value, (bytes, bytearray))):
-                    value = []
-                error = self._type_error(spec, value)
-                if error is None and isinstance(value, float) and not math.isfinite(value):
-                    error = f"must be finite, got {value}"
-                if error is None and isinstance(value, list) and any(isinstance(v, float) and not math.isfinite(v) for v in value):
-                    error = f"values must be finite, got {value}"
-                if error is None and spec.choices and value not in spec.choices:
-                    error = f"{value!r} is not one of {list(spec.choices)}"
-                if error is None and spec.validate is not None:
-                    error = spec.validate(self._typed(spec, value))
+                error = None if spec is None else self._check(spec, p.value)
                 if error:
                     reason = error if error.startswith(f"{p.name}:") else f"{p.name}: {error}"
                     return SetParametersResult(successful=False, reason=reason)
             return SetParametersResult(successful=True)
         finally:
-            self._pending = {}
+            self._pending_values = {}
+
+    def _check_with_model(self, robot):
+        """Every parameter's check (but the model's own) with ``robot`` as the model: (name, error) or None.
+
+        Run when a model is about to replace the current one: at start, at a run-time change of a model
+        parameter, on /robot_description.
+        """
+        current, self.robot = self.robot, robot
+        try:
+            for name, spec in self._specs.items():
+                if name not in MODEL_PARAMS:
+                    error = self._check(spec, self.param_value(name))
+                    if error:
+                        return name, error
+            return None
+        finally:
+            self.robot = current
 
     def _post_set(self, params):
         model_changed = False
@@ -241,8 +302,8 @@ class VelkinNode(Node):
 
     def param_value(self, name):
         """The value being validated (inside the on-set callback), else the current one."""
-        if name in self._pending:
-            return self._typed(self._specs[name], self._pending[name])
+        if name in self._pending_values:
+            return self._typed(self._specs[name], self._pending_values[name])
         return getattr(self.p, name)
 
     # ------------------------------------------------------------------ the robot model
@@ -255,9 +316,13 @@ class VelkinNode(Node):
         if not (values["robot_description"] or values["robot"]):
             return None  # back to the /robot_description topic
         try:
-            self._model_candidates[tuple(values.values())] = _load(values)
+            robot = _load(values)
         except VelkinError as e:
             return str(e)
+        failed = self._check_with_model(robot)
+        if failed:
+            return f"with {robot.name!r}, {failed[0]}: {failed[1]}"
+        self._model_candidates[tuple(values.values())] = robot
         return None
 
     def start_model(self):
@@ -270,6 +335,11 @@ class VelkinNode(Node):
             return
         if self.p.robot_description or self.p.robot:
             robot = _load({k: getattr(self.p, k) for k in MODEL_PARAMS})
+            failed = self._check_with_model(robot)
+            if failed:
+                name, error = failed
+                value = getattr(self.p, name)
+                raise ParameterError(name, value, self._rejection(self._specs[name], value, f"{name}: {error}"))
             self._set_robot(robot, "robot_description parameter" if self.p.robot_description else f"robot parameter {self.p.robot!r}")
         else:
             self._subscribe_robot_description()
@@ -307,6 +377,10 @@ class VelkinNode(Node):
             robot = load_robot(msg.data, base=self.p.base_link or None, tip=self.p.tip_link or None)
         except (VelkinError, TypeError) as e:
             self.drop("bad_robot_description", f"URDF on /robot_description not loaded: {e}")
+            return
+        failed = self._check_with_model(robot)
+        if failed:
+            self.drop("bad_robot_description", f"URDF on /robot_description not used: with it, {failed[0]}: {failed[1]}")
             return
         self._set_robot(robot, "/robot_description topic")
 
@@ -389,6 +463,8 @@ class VelkinNode(Node):
         return []
 
     def _publish_diagnostics(self):
+        if not self.context.ok():
+            return  # shutting down
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [self.input_status()] + list(self.extra_diagnostics())
@@ -432,6 +508,12 @@ def _load(values):
     return load_robot(spec, base=values["base_link"] or None, tip=values["tip_link"] or None)
 
 
+def _shown(param):
+    """A parameter's value and its type in words: "'abc' (a string)"."""
+    words = _TYPE_WORDS.get(param.type_, param.type_.name.lower().replace("_", " "))
+    return f"{_plain(param.value)!r} ({words})"
+
+
 def _plain(value):
     """Parameter values as plain Python (rclpy gives array('d') / numpy for arrays)."""
     if value is None or isinstance(value, (bool, int, float, str)):
@@ -459,37 +541,49 @@ def make_executor(context=None):
 
 
 def run_node(node_class, args=None):
-    """Entry point of a node executable: init, construct, spin until SIGINT/SIGTERM, close, shut down.
+    """Entry point of a node executable: init, construct, spin until SIGINT/SIGTERM, close, shut down; exit status.
 
-    A model or parameter that cannot be used at start prints one line on stderr and exits with status 2.
+    A model or parameter that cannot be used at start prints one line on stderr and returns 2. SIGINT and SIGTERM
+    only set a flag (Python handlers installed before rclpy.init, rclpy's own disabled): the spin loop ends
+    between two callbacks, then the node is closed (the recorder's bag finalised) and destroyed while the context
+    is still valid, and only then is the context shut down — so a signal at any moment, under any input load and
+    with either executor, ends in status 0 without a traceback.
     """
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=sys.argv if args is None else args)
-    node = None
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = executor = None
     try:
         try:
+            rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+        except rclpy_implementation.RCLError as e:  # e.g. a -p value rcl cannot parse, a missing --params-file
+            print(f"{node_class.NODE_NAME}: error: {_one_line(e)}", file=sys.stderr)
+            return 2
+        try:
             node = node_class()
-        except (VelkinError, InvalidParameterValueException, InvalidParameterTypeException, ParameterException, ValueError) as e:
-            print(f"{node_class.NODE_NAME}: error: {e}", file=sys.stderr)
+        except (VelkinError, ParameterException, ValueError) as e:
+            print(f"{node_class.NODE_NAME}: error: {_one_line(e)}", file=sys.stderr)
             return 2
         executor = make_executor()
         executor.add_node(node)
         gc.freeze()  # the model, node and executor live for the whole run: keep them out of the GC's scans
-        # rclpy's own handlers turn SIGINT/SIGTERM into a context shutdown. EventsExecutor.spin() does not
-        # return on it (rclpy 7.1), so spin in slices and check the context between them.
-        context = node.context
-        try:
-            while context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
         return 0
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             try:
                 node.close()
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _one_line(error):
+    return " ".join(str(error).split())

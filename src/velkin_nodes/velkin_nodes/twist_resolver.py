@@ -80,7 +80,7 @@ class TwistResolver(VelkinNode):
         decl("position_margin", 0.02, "stay this far inside the position limits (rad or m)", range=(0.0, 1.0),
              validate=self._check_margin, apply=self._rebuild)
         decl("damping", "auto", "auto (adaptive damping near singularities), none (pseudo-inverse), or a fixed lambda as a number",
-             validate=self._check_damping, apply=self._rebuild)
+             validate=self._check_damping, apply=self._rebuild, numbers_as_text=True)
         decl("damping_threshold", 0.05, "adaptive damping starts when sigma_min falls below this (epsilon)", range=(1e-6, 10.0),
              apply=self._rebuild)
         decl("max_damping", 0.05, "adaptive damping factor lambda reached at sigma_min = 0", range=(0.0, 10.0), apply=self._rebuild)

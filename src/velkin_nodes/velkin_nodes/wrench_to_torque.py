@@ -29,7 +29,7 @@ class WrenchToTorque(VelkinNode):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.declare("gravity_compensation", False, "add g(q), the torques holding the arm against gravity (needs inertial parameters)",
-                     validate=self._check_gravity_possible)
+                     validate=self._check_gravity_possible, apply=lambda _: self._gravity_workspace())
         self.declare("gravity", [0.0, 0.0, -9.81], "gravity vector in the base frame (m/s^2)", list_of=float,
                      validate=lambda v: None if len(v) == 3 else f"expected 3 values, got {len(v)}")
         self.declare("wrench_timeout", 0.5, "a wrench older than this (s, receipt time) no longer counts on joint_states updates; 0 = never expires",
@@ -46,31 +46,29 @@ class WrenchToTorque(VelkinNode):
         self.create_subscription(WrenchStamped, "~/wrench", self.safe(self.on_wrench), DEFAULT_QOS)
         self.create_subscription(JointState, "joint_states", self.safe(self.on_joint_state), DEFAULT_QOS)
         self.start_model()
-        if self.p.gravity_compensation and self.robot is not None:
-            self._check_inertia(self.robot)
 
     def _check_gravity_possible(self, on):
+        """gravity_compensation needs the model's inertial parameters (checked at start, on a change of either)."""
         if on and self.robot is not None:
+            from velkin_core.dynamics import DynamicsWorkspace
+
             try:
-                self._check_inertia(self.robot)
+                DynamicsWorkspace(self.robot)
             except VelkinError as e:
                 return str(e)
         return None
 
-    def _check_inertia(self, robot):
+    def _gravity_workspace(self):
         from velkin_core.dynamics import DynamicsWorkspace
 
-        self.gravity_workspace = DynamicsWorkspace(robot)
+        # Checked before the model or the parameter was accepted: a model without inertia never gets here with it on.
+        on = self.p.gravity_compensation and self.robot is not None
+        self.gravity_workspace = DynamicsWorkspace(self.robot) if on else None
 
     def on_robot(self, robot):
         self.q = None
         self.wrench = None
-        self.gravity_workspace = None
-        if self.p.gravity_compensation:
-            try:
-                self._check_inertia(robot)
-            except VelkinError as e:
-                self.get_logger().error(f"gravity compensation off for this model: {e}")
+        self._gravity_workspace()
 
     def gravity_torques(self, q):
         if not self.p.gravity_compensation or self.gravity_workspace is None:
