@@ -68,7 +68,7 @@ _TYPE_WORDS = {T.BOOL: "true or false", T.INTEGER: "an integer", T.DOUBLE: "a nu
                T.DOUBLE_ARRAY: "a list of numbers", T.STRING_ARRAY: "a list of strings"}
 
 
-class ParameterError(InvalidParameterValueException):
+class ParameterError(VelkinError, InvalidParameterValueException):
     """A parameter value the node cannot start with; str() is one line naming the parameter, the value given and
     what is expected."""
 
@@ -198,7 +198,7 @@ class VelkinNode(Node):
         overrides = self._parameter_overrides  # -p and --params-file values, as rclpy parsed them
         given = overrides.get(name)
         if given is not None:
-            overrides[name] = self._converted(spec, given, declaring=True)
+            given = overrides[name] = self._converted(spec, given, declaring=True)
         try:
             # A typed empty list cannot be a declaration default in rclpy: declare by type (uninitialised = []).
             self.declare_parameter(name, type_ if default == [] else default, d)
@@ -334,7 +334,12 @@ class VelkinNode(Node):
         if not self._needs_model:
             return
         if self.p.robot_description or self.p.robot:
-            robot = _load({k: getattr(self.p, k) for k in MODEL_PARAMS})
+            try:
+                robot = _load({k: getattr(self.p, k) for k in MODEL_PARAMS})
+            except VelkinError as e:
+                given = [k for k in MODEL_PARAMS if getattr(self.p, k)]
+                shown = ", ".join(f"{k}={_abridged(getattr(self.p, k))!r}" for k in given)
+                raise ParameterError(given[0], getattr(self.p, given[0]), f"parameter {shown}: {e}") from None
             failed = self._check_with_model(robot)
             if failed:
                 name, error = failed
@@ -506,6 +511,10 @@ def _load(values):
     if not spec:
         raise VelkinError("robot: neither robot_description nor robot is set")
     return load_robot(spec, base=values["base_link"] or None, tip=values["tip_link"] or None)
+
+
+def _abridged(text, limit=60):
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _shown(param):

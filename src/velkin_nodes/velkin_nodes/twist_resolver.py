@@ -66,7 +66,7 @@ class TwistResolver(VelkinNode):
         decl("integrate", False, "simulate the arm: integrate the commands and publish joint_states (no joint_states input)",
              read_only=True)
         decl("initial_positions", [], "integrate mode: the start configuration in chain order (default: zeros clipped into the limits)",
-             list_of=float, read_only=True)
+             list_of=float, read_only=True, validate=self._check_per_joint)
         decl("command_timeout", 0.1, "a command older than this (s, measured on receipt) is stale: the arm stops", range=(0.001, 60.0))
         decl("stop_time", 0.0, "after the timeout, ramp the command to zero over this time (s); 0 = stop at once", range=(0.0, 10.0))
         decl("joint_state_timeout", 0.5, "feedback older than this (s) stops the arm (status no_feedback); 0 = never", range=(0.0, 60.0))
@@ -125,12 +125,15 @@ class TwistResolver(VelkinNode):
 
     # ------------------------------------------------------------------ parameters and model
 
-    def _check_per_joint_positive(self, values):
-        if values and any(not v > 0 for v in values):
-            return "values must be > 0"
+    def _check_per_joint(self, values):
         if values and self.robot is not None and len(values) != self.robot.n:
             return f"expected {self.robot.n} values for joints {list(self.robot.joint_names)}, got {len(values)}"
         return None
+
+    def _check_per_joint_positive(self, values):
+        if values and any(not v > 0 for v in values):
+            return "values must be > 0"
+        return self._check_per_joint(values)
 
     def _check_margin(self, margin):
         if self.robot is None:
@@ -173,8 +176,7 @@ class TwistResolver(VelkinNode):
             self.on_robot(self.robot)
 
     def on_robot(self, robot):
-        if self.p.max_joint_velocity and len(self.p.max_joint_velocity) != robot.n:
-            raise VelkinError(f"max_joint_velocity: expected {robot.n} values for joints {list(robot.joint_names)}")
+        # max_joint_velocity, initial_positions: their length was checked against this model before it was taken.
         damping = self.p.damping if self.p.damping in ("auto", "none") else float(self.p.damping)
         self.vmax = self._velocity_limits(robot) * self.p.velocity_scale
         self.resolver = Resolver(
@@ -203,10 +205,7 @@ class TwistResolver(VelkinNode):
 
     def _initial_positions(self, robot):
         if self.p.initial_positions:
-            q = np.array(self.p.initial_positions, dtype=float)
-            if q.shape != (robot.n,):
-                raise VelkinError(f"initial_positions: expected {robot.n} values for joints {list(robot.joint_names)}, got {q.size}")
-            return q
+            return np.array(self.p.initial_positions, dtype=float)
         lo = np.where(np.isfinite(robot.lower), robot.lower, -DEFAULT_INTEGRATE_RANGE)
         hi = np.where(np.isfinite(robot.upper), robot.upper, DEFAULT_INTEGRATE_RANGE)
         return np.clip(np.zeros(robot.n), lo, hi)
