@@ -1,0 +1,34 @@
+"""Speed caps on a twist [v; w]: the whole twist scaled so that |v| <= max_linear and |w| <= max_angular.
+
+The factor is s = min(1, max_linear / |v|, max_angular / |w|); scaling the whole 6-vector keeps its direction
+(the screw axis and pitch of the motion). The norms are taken of the twist divided by its largest component m
+(the scaled sum of squares of LAPACK's dnrm2), and the result is formed as (twist / m) (s m), so a finite twist
+of any size, up to the largest double (1.8e308), is capped to a finite twist of the capped speed instead of
+overflowing to |v| = inf and a factor of 0.
+"""
+
+import math
+
+import numpy as np
+
+
+def cap_twist(twist, max_linear, max_angular):
+    """(capped twist (6,), factor s in [0, 1]) for a finite twist (6,) [v; w]: |v| <= max_linear, |w| <= max_angular.
+
+    ``twist`` is returned unchanged (s = 1) when it is within both caps. Any frame: norms do not depend on the
+    axes, and both parts refer to the same point. For a twist of ~1e308, s may be below the smallest normal
+    double (it is only reported); the capped twist is exact to rounding.
+    """
+    t = np.asarray(twist, dtype=float)
+    m = float(np.max(np.abs(t)))
+    if m == 0.0:
+        return t, 1.0
+    u = t / m  # every |u_i| <= 1: the norms below cannot overflow
+    k = m  # s * m
+    for part, cap in ((u[:3], max_linear), (u[3:], max_angular)):
+        norm = math.hypot(*part)
+        if norm * m > cap:  # |part of t| > cap; norm * m may be inf, the comparison still holds
+            k = min(k, cap / norm)
+    if k >= m:
+        return t, 1.0
+    return u * k, k / m
