@@ -14,9 +14,11 @@ space; task selection) for the control period dt = 1 / rate, and publishes ``~/j
 trajectory_msgs/JointTrajectory for joint_trajectory_controller), and ``~/status`` (DiagnosticArray).
 
 Safety: ``command_timeout`` is measured on receipt time (a monotonic clock, so sim-time or bogus stamps cannot
-defeat it); after it the command ramps to zero over ``stop_time`` (0: at once). Twists are capped at
-``max_linear_speed`` / ``max_angular_speed`` (scaled as a whole: direction kept). The last line of defence
-before publishing: a non-finite result becomes zero and |qdot| is clipped to the (scaled) velocity limits.
+defeat it); after it the command ramps to zero over ``stop_time`` (0: at once). Speeds are capped at
+``max_linear_speed`` / ``max_angular_speed`` twice, each time by scaling as a whole (direction kept): the
+commanded twist (of any finite size: velkin_core.speed), and the twist the arm achieves, J q_dot in the command
+frame, since damping and limit redistribution mix angular into linear motion. The last line of defence before
+publishing: a non-finite result becomes zero and |qdot| is clipped to the (scaled) velocity limits.
 """
 
 import math
@@ -32,6 +34,7 @@ from trajectory_msgs.msg import JointTrajectory
 from velkin_core.errors import VelkinError
 from velkin_core.resolver import Resolver
 from velkin_core.singularity import ROWS
+from velkin_core.speed import cap_twist
 from velkin_msgs_adapters.arrays import velocities_to_multiarray
 from velkin_msgs_adapters.diagnostics import diagnostic_array, diagnostic_status
 from velkin_msgs_adapters.geometry import twist_stamped_to_array, twist_to_array
@@ -46,13 +49,6 @@ STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WAR
 DEFAULT_INTEGRATE_RANGE = math.pi  # initial positions clipped into the limits
 COMMAND_QOS = 100
 EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on average, bursts of 3; more coalesce
-
-
-def cap_twist(xi, max_linear, max_angular):
-    """Scale the whole twist so that |v| <= max_linear and |w| <= max_angular (its direction is kept); returns (xi, scale)."""
-    v, w = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2), math.sqrt(xi[3] ** 2 + xi[4] ** 2 + xi[5] ** 2)
-    s = min(1.0, max_linear / v if v > max_linear else 1.0, max_angular / w if w > max_angular else 1.0)
-    return (xi * s if s < 1.0 else xi), s
 
 
 class TwistResolver(VelkinNode):
@@ -70,8 +66,8 @@ class TwistResolver(VelkinNode):
         decl("command_timeout", 0.1, "a command older than this (s, measured on receipt) is stale: the arm stops", range=(0.001, 60.0))
         decl("stop_time", 0.0, "after the timeout, ramp the command to zero over this time (s); 0 = stop at once", range=(0.0, 10.0))
         decl("joint_state_timeout", 0.5, "feedback older than this (s) stops the arm (status no_feedback); 0 = never", range=(0.0, 60.0))
-        decl("max_linear_speed", 0.5, "cap on the commanded linear speed |v| (m/s)", range=(1e-6, 100.0))
-        decl("max_angular_speed", 1.5, "cap on the commanded angular speed |w| (rad/s)", range=(1e-6, 100.0))
+        decl("max_linear_speed", 0.5, "cap on the tool's linear speed |v|, commanded and achieved (m/s)", range=(1e-6, 100.0))
+        decl("max_angular_speed", 1.5, "cap on the tool's angular speed |w|, commanded and achieved (rad/s)", range=(1e-6, 100.0))
         decl("velocity_scale", 1.0, "fraction of the joint velocity limits used", range=(0.01, 1.0), apply=self._rebuild)
         decl("max_joint_velocity", [], "per-joint velocity limits (rad/s or m/s, chain order) overriding the model's; empty = the model's",
              list_of=float, validate=self._check_per_joint_positive, apply=self._rebuild)
@@ -315,11 +311,15 @@ class TwistResolver(VelkinNode):
                 if self._free_rows is not None:
                     xi = xi.copy()
                     xi[self._free_rows] = 0.0  # not in the task: free, and not counted by the speed caps
-                xi, cap = cap_twist(xi, self.p.max_linear_speed, self.p.max_angular_speed)
+                caps = self.p.max_linear_speed, self.p.max_angular_speed
+                xi, cap = cap_twist(xi, *caps)
                 r = self.resolver.step(self.q, xi, self.dt, frame)
-                qdot = r.qdot
-                status = status or r.status
-                self._last_result = (r.scale * cap, r.damping, r.singular_values[-1], r.achieved_twist - xi, r.saturated)
+                # Damping and limit redistribution mix rows: cap what the arm does, J q_dot in the command frame,
+                # too (all six rows), by scaling q_dot as a whole.
+                achieved, achieved_cap = cap_twist(r.achieved_twist, *caps)
+                qdot = r.qdot * achieved_cap if achieved_cap < 1.0 else r.qdot
+                status = status or ("scaled" if achieved_cap < 1.0 else r.status)
+                self._last_result = (r.scale * cap * achieved_cap, r.damping, r.singular_values[-1], achieved - xi, r.saturated)
                 self.counters["resolved"] += 1
         if qdot is None:
             qdot = np.zeros(robot.n)

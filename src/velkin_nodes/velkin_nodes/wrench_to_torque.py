@@ -91,7 +91,15 @@ class WrenchToTorque(VelkinNode):
         if self.q is None:
             self.drop("no_joint_states", "wrench before any joint_states: the configuration is unknown")
             return
-        F_tool = statics.transform_wrench(self.robot, self.q, F, source)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                F_tool = statics.transform_wrench(self.robot, self.q, F, source)
+                tau = statics.joint_torques(self.robot, self.q, F_tool, frame="tool")
+            if not np.all(np.isfinite(tau)):
+                raise VelkinError("its joint torques are not finite")
+        except VelkinError as e:  # finite but huge (~1e308): moved to the tool or mapped to the joints it overflows
+            self.drop("bad_wrench", f"wrench {F.tolist()} in {source!r} is too large: {e}")
+            return
         self.wrench = (F_tool, time.monotonic())
         self.counters["wrenches"] += 1
         self.publish_efforts(msg.header.stamp)
