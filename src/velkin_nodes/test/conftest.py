@@ -1,12 +1,22 @@
 """Headless, in-process harness for the node tests: real rclpy, one EventsExecutor, a probe node.
 
-The root conftest.py gives each test module its own ROS_DOMAIN_ID and each test its own Context.
+The root conftest.py gives each test module its own ROS_DOMAIN_ID and each test its own Context. Each test's
+nodes and probe also live in a namespace of their own (/t<pid>_<k>), and the nodes' global topics
+(/robot_description, /diagnostics) are remapped into it, so that other ROS traffic on the same domain — another
+test run, a robot, ros_noise.py publishing on velkin's topic names — never reaches them. Tests name topics as
+the nodes would see them un-namespaced ("/joint_states"); ``topic()`` maps them into the test's namespace.
 """
+import itertools
+import os
 import time
 
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
+
+
+_NAMESPACES = (f"/t{os.getpid()}_{k}" for k in itertools.count())
+GLOBAL_TOPICS = ("/robot_description", "/diagnostics")  # absolute names the nodes use
 
 
 class Harness:
@@ -16,13 +26,26 @@ class Harness:
         from velkin_nodes.node_common import make_executor
 
         self.context = context
+        self.ns = next(_NAMESPACES)
         self.executor = make_executor(context)
-        self.probe = rclpy.create_node("test_probe", context=context)
+        self.probe = rclpy.create_node("test_probe", namespace=self.ns, context=context)
         self.executor.add_node(self.probe)
         self.nodes = []
 
+    def topic(self, name):
+        """An absolute topic name inside the test's namespace ("/joint_states" -> "/t123_4/joint_states")."""
+        return self.ns + name if name.startswith("/") else name
+
+    def ros_args(self):
+        """Command-line remappings that put a node process in this test's namespace, global topics included."""
+        args = ["-r", f"__ns:={self.ns}"]
+        for name in GLOBAL_TOPICS:
+            args += ["-r", f"{name}:={self.topic(name)}"]
+        return args
+
     def start(self, node_class, name=None, **params):
-        kwargs = {"context": self.context, "parameter_overrides": [Parameter(k, value=v) for k, v in params.items()]}
+        kwargs = {"context": self.context, "parameter_overrides": [Parameter(k, value=v) for k, v in params.items()],
+                  "namespace": self.ns, "cli_args": ["--ros-args", *self.ros_args()[2:]]}
         if name:
             kwargs["node_name"] = name
         node = node_class(**kwargs)
@@ -34,11 +57,11 @@ class Harness:
         """A list that fills with the messages arriving on topic ((monotonic receipt time, msg) pairs if timed)."""
         received = []
         callback = (lambda m: received.append((time.monotonic(), m))) if timed else received.append
-        self.probe.create_subscription(msg_type, topic, callback, qos)
+        self.probe.create_subscription(msg_type, self.topic(topic), callback, qos)
         return received
 
     def publisher(self, msg_type, topic, qos=10):
-        return self.probe.create_publisher(msg_type, topic, qos)
+        return self.probe.create_publisher(msg_type, self.topic(topic), qos)
 
     def spin_until(self, predicate, timeout=5.0):
         deadline = time.monotonic() + timeout
@@ -60,6 +83,7 @@ class Harness:
         )
 
     def wait_publisher(self, topic, timeout=5.0):
+        topic = self.topic(topic)
         assert self.spin_until(lambda: self.probe.count_publishers(topic) >= 1, timeout), f"no publisher on {topic}"
 
     def publish_until(self, publisher, msg, predicate, timeout=5.0, period=0.02):

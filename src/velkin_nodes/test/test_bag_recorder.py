@@ -22,12 +22,13 @@ def read_bag(path):
 
 
 def test_records_all_discovered_topics(harness, tmp_path):
+    JS, RD = harness.topic("/joint_states"), harness.topic("/robot_description")
     latched = harness.publisher(String, "/robot_description", ROBOT_DESCRIPTION_QOS)
     latched.publish(String(data="<robot name='r'/>"))  # before the recorder exists: transient local catches it
     output = tmp_path / "bag"
     node = harness.start(BagRecorder, output=str(output), discovery_period=0.05)
     js = harness.publisher(JointState, "/joint_states")
-    assert harness.spin_until(lambda: "/joint_states" in node.subscriptions_by_topic and js.get_subscription_count(), 10.0)
+    assert harness.spin_until(lambda: JS in node.subscriptions_by_topic and js.get_subscription_count(), 10.0)
     sent = []
     for k in range(20):
         msg = JointState(name=["a", "b"], position=[0.1 * k, -0.2 * k], velocity=[1.0, 2.0])
@@ -35,21 +36,22 @@ def test_records_all_discovered_topics(harness, tmp_path):
         js.publish(msg)
         sent.append(msg)
         harness.spin_for(0.005)
-    assert harness.spin_until(lambda: node.message_counts.get("/joint_states") == 20 and node.message_counts.get("/robot_description") == 1, 10.0), node.message_counts
+    assert harness.spin_until(lambda: node.message_counts.get(JS) == 20 and node.message_counts.get(RD) == 1, 10.0), node.message_counts
     node.close()
     topics, messages = read_bag(output)
-    assert topics["/joint_states"].msgtype == "sensor_msgs/msg/JointState"
-    assert [list(m.position) for _, m in messages["/joint_states"]] == [list(m.position) for m in sent]
-    assert [m.header.stamp.sec for _, m in messages["/joint_states"]] == list(range(100, 120))
-    assert messages["/robot_description"][0][1].data == "<robot name='r'/>"
+    assert topics[JS].msgtype == "sensor_msgs/msg/JointState"
+    assert [list(m.position) for _, m in messages[JS]] == [list(m.position) for m in sent]
+    assert [m.header.stamp.sec for _, m in messages[JS]] == list(range(100, 120))
+    assert messages[RD][0][1].data == "<robot name='r'/>"
     # The latched topic is recorded with the publisher's durability, for playback to latch again.
-    (qos,) = topics["/robot_description"].ext.offered_qos_profiles
+    (qos,) = topics[RD].ext.offered_qos_profiles
     assert "TRANSIENT_LOCAL" in str(qos.durability).upper() or int(qos.durability) == 1, qos
-    times = [t for t, _ in messages["/joint_states"]]
+    times = [t for t, _ in messages[JS]]
     assert times == sorted(times)
 
 
 def test_records_only_the_listed_topics(harness, tmp_path):
+    JS = harness.topic("/joint_states")
     output = tmp_path / "bag"
     node = harness.start(BagRecorder, output=str(output), topics=["joint_states"], discovery_period=0.05)
     js = harness.publisher(JointState, "/joint_states")
@@ -58,12 +60,12 @@ def test_records_only_the_listed_topics(harness, tmp_path):
     harness.spin_for(0.3)
     js.publish(JointState(name=["a"], position=[1.0]))
     other.publish(String(data="x"))
-    assert harness.spin_until(lambda: node.message_counts.get("/joint_states") == 1, 5.0)
+    assert harness.spin_until(lambda: node.message_counts.get(JS) == 1, 5.0)
     harness.spin_for(0.2)
-    assert set(node.message_counts) == {"/joint_states"}
+    assert set(node.message_counts) == {JS}
     node.close()
     topics, messages = read_bag(output)
-    assert set(topics) == {"/joint_states"} and messages["/joint_states"][0][1].position.tolist() == [1.0]
+    assert set(topics) == {JS} and messages[JS][0][1].position.tolist() == [1.0]
 
 
 def test_refuses_to_overwrite(harness, tmp_path):
@@ -82,7 +84,8 @@ def test_read_only_parameters(harness, tmp_path):
 
 def test_splits_by_size(harness, tmp_path):
     output = tmp_path / "bag"
-    node = harness.start(BagRecorder, output=str(output), topics=["/joint_states"], max_bag_size=4096, compression="none",
+    JS = harness.topic("/joint_states")
+    node = harness.start(BagRecorder, output=str(output), topics=[JS], max_bag_size=4096, compression="none",
                          discovery_period=0.05)
     js = harness.publisher(JointState, "/joint_states")
     assert harness.spin_until(lambda: js.get_subscription_count() >= 1, 10.0)
@@ -90,11 +93,11 @@ def test_splits_by_size(harness, tmp_path):
     for k in range(300):
         js.publish(JointState(name=["a", "b", "c"], position=[float(k), 0.0, 1.0]))
         harness.spin_for(0.001)
-    assert harness.spin_until(lambda: node.message_counts.get("/joint_states") == 300, 10.0), node.message_counts
+    assert harness.spin_until(lambda: node.message_counts.get(JS) == 300, 10.0), node.message_counts
     node.close()
     assert len(list(output.glob("*.mcap"))) >= 2
     _, messages = read_bag(output)
-    assert [m.position[0] for _, m in messages["/joint_states"]] == [float(k) for k in range(300)]
+    assert [m.position[0] for _, m in messages[JS]] == [float(k) for k in range(300)]
 
 
 def test_sigint_closes_the_bag(tmp_path, ros_domain_id):

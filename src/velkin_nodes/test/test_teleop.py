@@ -59,7 +59,7 @@ def test_terminal_program_publishes_at_a_steady_rate(harness, ros_domain_id):
     cmd = [str(velkin)] if velkin.exists() else [sys.executable, "-m", "velkin_nodes.cli"]
     pid, fd = pty.fork()
     if pid == 0:  # child
-        os.execvpe(cmd[0], cmd + ["teleop", "--topic", "/arm/twist_cmd", "--frame", "tool0", "--rate", "50",
+        os.execvpe(cmd[0], cmd + ["teleop", "--topic", harness.topic("/arm/twist_cmd"), "--frame", "tool0", "--rate", "50",
                                   "--speed", "0.2", "--key-timeout", "0"], env)
     output = b""
 

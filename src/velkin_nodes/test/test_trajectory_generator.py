@@ -112,7 +112,9 @@ def test_new_goal_replaces_the_running_one_smoothly(harness, gen):
     dq = np.abs(np.diff(q, axis=0))
     vmax = np.maximum(np.abs(qd[1:]), np.abs(qd[:-1]))
     assert np.all(dq <= (vmax + 0.2) * np.diff(t)[:, None] * 1.5 + 1e-6)
-    assert np.abs(np.diff(qd, axis=0)).max() < 0.15
+    # per control period (5 ms at 200 Hz): a late timer tick on a loaded machine is a longer period, not a step
+    periods = np.maximum(1.0, np.diff(t) / 0.005)[:, None]
+    assert (np.abs(np.diff(qd, axis=0)) / periods).max() < 0.15
     second = joint_trajectory_to_samples(plans[1], NAMES)
     assert np.abs(second[2][0]).max() > 0.1  # the replacement starts moving, not from rest
 

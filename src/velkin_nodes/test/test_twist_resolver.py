@@ -235,9 +235,9 @@ def test_limits_never_exceeded_over_a_long_random_twist_stream(harness, tmp_path
     pub = harness.publisher(TwistStamped, CMD)
     harness.connect(pub)
     rng = np.random.default_rng(7)
-    deadline = time.monotonic() + 3.0
+    deadline = time.monotonic() + 60.0  # only against a hang: the length is counted in simulated steps
     xi = np.zeros(6)
-    while time.monotonic() < deadline:
+    while len(states) < 1500 and time.monotonic() < deadline:  # 3 s of the simulated arm at 500 Hz
         xi = 0.9 * xi + rng.normal(0.0, 0.6, 6)  # a random walk, often beyond what the arm can do
         pub.publish(array_to_twist_stamped(xi, rng.choice(["", "tool0"])))
         harness.spin_for(0.002)
