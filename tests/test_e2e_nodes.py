@@ -49,12 +49,12 @@ def test_console_scripts_installed():
 
 
 class Processes:
-    def __init__(self, env, log_dir):
-        self.env, self.log_dir, self.procs = env, log_dir, {}
+    def __init__(self, env, log_dir, ros_args=()):
+        self.env, self.log_dir, self.ros_args, self.procs = env, log_dir, list(ros_args), {}
 
     def start(self, name, *ros_args):
         log = open(self.log_dir / f"{name}.log", "w")
-        self.procs[name] = (subprocess.Popen(executable(name) + ["--ros-args", *ros_args], env=self.env, stdout=log,
+        self.procs[name] = (subprocess.Popen(executable(name) + ["--ros-args", *self.ros_args, *ros_args], env=self.env, stdout=log,
                                              stderr=subprocess.STDOUT), log)
 
     def stop(self, name, sig):
@@ -82,12 +82,16 @@ def test_nodes_as_processes(tmp_path, ros_context, ros_domain_id):
                PYTHONUNBUFFERED="1")
     params = tmp_path / "resolver.yaml"
     params.write_text(
-        "twist_resolver:\n  ros__parameters:\n    robot: ur5e\n    integrate: true\n"
+        "/**/twist_resolver:\n  ros__parameters:\n    robot: ur5e\n    integrate: true\n"
         f"    initial_positions: {Q0}\n    rate: 100\n    command_timeout: 0.2\n"
     )
     bag = tmp_path / "bag"
-    procs = Processes(env, tmp_path)
-    node = rclpy.create_node("e2e_probe", context=ros_context)
+    # A namespace of its own (the latched /robot_description remapped into it): other ROS traffic on this domain
+    # (another run, ros_noise.py on velkin's topic names) never reaches these nodes.
+    ns = f"/t{os.getpid()}_e2e"
+    isolated = ["-r", f"__ns:={ns}", "-r", f"/robot_description:={ns}/robot_description"]
+    procs = Processes(env, tmp_path, isolated)
+    node = rclpy.create_node("e2e_probe", namespace=ns, context=ros_context)
     from rclpy.executors import SingleThreadedExecutor
 
     executor = SingleThreadedExecutor(context=ros_context)
@@ -101,19 +105,19 @@ def test_nodes_as_processes(tmp_path, ros_context, ros_domain_id):
 
     try:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        description = node.create_publisher(String, "/robot_description", latched)
+        description = node.create_publisher(String, f"{ns}/robot_description", latched)
         description.publish(String(data=(Path(velkin_core.__file__).parent / "robots" / "ur5e.urdf").read_text()))
         states, commands, jacobians = [], [], []
-        node.create_subscription(JointState, "/arm/joint_states", states.append, 1000)
-        node.create_subscription(JointState, "/twist_resolver/joint_command", commands.append, 1000)
-        node.create_subscription(Float64MultiArray, "/jacobian_server/jacobian", jacobians.append, 1000)
-        twist = node.create_publisher(TwistStamped, "/twist_resolver/twist_cmd", 10)
+        node.create_subscription(JointState, f"{ns}/arm/joint_states", states.append, 1000)
+        node.create_subscription(JointState, f"{ns}/twist_resolver/joint_command", commands.append, 1000)
+        node.create_subscription(Float64MultiArray, f"{ns}/jacobian_server/jacobian", jacobians.append, 1000)
+        twist = node.create_publisher(TwistStamped, f"{ns}/twist_resolver/twist_cmd", 10)
 
         procs.start("bag_recorder", "-p", f"output:={bag}", "-p", "discovery_period:=0.1",
-                    "-p", "topics:=[/twist_resolver/twist_cmd,/arm/joint_states,/twist_resolver/joint_command]")
-        procs.start("twist_resolver", "--params-file", str(params), "-r", "joint_states:=/arm/joint_states")
-        procs.start("jacobian_server", "-r", "joint_states:=/arm/joint_states", "-p", "frame:=base")
-        assert spin(30.0, lambda: states and twist.get_subscription_count() >= 2 and node.count_subscribers("/arm/joint_states") >= 3), (
+                    "-p", "topics:=[twist_resolver/twist_cmd,arm/joint_states,twist_resolver/joint_command]")
+        procs.start("twist_resolver", "--params-file", str(params), "-r", "joint_states:=arm/joint_states")
+        procs.start("jacobian_server", "-r", "joint_states:=arm/joint_states", "-p", "frame:=base")
+        assert spin(30.0, lambda: states and twist.get_subscription_count() >= 2 and node.count_subscribers(f"{ns}/arm/joint_states") >= 3), (
             procs.log("twist_resolver") + procs.log("jacobian_server") + procs.log("bag_recorder"))
         spin(0.5)  # let the recorder's subscriptions match
         sent = []
@@ -155,10 +159,10 @@ def test_nodes_as_processes(tmp_path, ros_context, ros_domain_id):
     typestore = get_typestore(Stores.ROS2_JAZZY)
     got = {}
     with Reader(bag) as reader:
-        assert {c.topic for c in reader.connections} == {"/twist_resolver/twist_cmd", "/arm/joint_states",
-                                                         "/twist_resolver/joint_command"}
+        assert {c.topic for c in reader.connections} == {f"{ns}/twist_resolver/twist_cmd", f"{ns}/arm/joint_states",
+                                                         f"{ns}/twist_resolver/joint_command"}
         for connection, t, raw in reader.messages():
-            got.setdefault(connection.topic, []).append(typestore.deserialize_cdr(raw, connection.msgtype))
+            got.setdefault(connection.topic.removeprefix(ns), []).append(typestore.deserialize_cdr(raw, connection.msgtype))
     recorded = got["/twist_resolver/twist_cmd"]
     assert len(recorded) == len(sent)
     for r, s in zip(recorded, sent):

@@ -1,4 +1,5 @@
 """Real rclpy in the project's venv: a JointState goes out and comes back in process."""
+import os
 import time
 
 import rclpy
@@ -8,7 +9,7 @@ from sensor_msgs.msg import JointState
 
 def test_joint_state_round_trip(ros_context, ros_domain_id):
     assert ros_context.get_domain_id() == ros_domain_id
-    node = rclpy.create_node('velkin_smoke', context=ros_context)
+    node = rclpy.create_node('velkin_smoke', namespace=f'/t{os.getpid()}_smoke', context=ros_context)
     received = []
     node.create_subscription(JointState, 'smoke/joint_states', received.append, 10)
     publisher = node.create_publisher(JointState, 'smoke/joint_states', 10)
