@@ -506,6 +506,11 @@ class VelkinNode(Node):
         return q, qd, tau
 
 
+def frame_name(frame_id):
+    """A frame_id as a frame name: one leading "/" dropped, as tf2 does ("/tool0" is "tool0")."""
+    return frame_id[1:] if frame_id.startswith("/") else frame_id
+
+
 def _load(values):
     spec = values["robot_description"] or values["robot"]
     if not spec:

@@ -1,6 +1,7 @@
 """twist_resolver: commanded tool twists -> joint velocity commands, safe to point at a real arm.
 
-Sub ``~/twist_cmd`` (geometry_msgs/TwistStamped; frame_id = any frame of the chain, empty = the base link: the
+Sub ``~/twist_cmd`` (geometry_msgs/TwistStamped; frame_id = any frame of the chain, with or without tf2's
+leading "/", empty = the base link: the
 velocity of the tool origin with components in that frame's axes) and ``~/twist_cmd_unstamped``
 (geometry_msgs/Twist, in ``unstamped_frame``, for teleop_twist_keyboard's /cmd_vel by remapping). Feedback from
 ``joint_states``, or with ``integrate: true`` the node integrates its own commands (a simulated arm) and
@@ -41,7 +42,7 @@ from velkin_msgs_adapters.geometry import twist_stamped_to_array, twist_to_array
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
-from .node_common import DEFAULT_QOS, VelkinNode, run_node
+from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
 
 # status -> diagnostic level; "timed_out" (no fresh command: stopped) is the normal idle state.
 STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WARN", "timed_out": "OK", "stopping": "OK",
@@ -157,7 +158,7 @@ class TwistResolver(VelkinNode):
         return None
 
     def _check_frame_name(self, frame):
-        if not frame or self.robot is None or frame in self.robot.frames:
+        if not frame or self.robot is None or frame_name(frame) in self.robot.frames:
             return None
         return f"{frame!r} is not a frame of {self.robot.name!r}: {sorted(self.robot.frames)}"
 
@@ -241,7 +242,7 @@ class TwistResolver(VelkinNode):
         if self.robot is None:
             self.drop("no_model", "twist before the robot model is known")
             return
-        frame = frame or self.robot.base
+        frame = frame_name(frame) or self.robot.base
         if frame not in self.robot.frames:
             self.drop("unknown_frame", f"frame_id {frame!r} is not a frame of {self.robot.name!r}: {sorted(self.robot.frames)}")
             return

@@ -1,7 +1,8 @@
 """wrench_to_torque: joint efforts tau = J^T F (+ g(q)) for a tip wrench, and the tip wrench from measured efforts.
 
 Sub ``~/wrench`` (geometry_msgs/WrenchStamped: the wrench the end effector exerts, at the origin of the frame
-``header.frame_id`` in its axes — any frame of the chain, e.g. a force-torque sensor; empty = the base link) and
+``header.frame_id`` in its axes — any frame of the chain, e.g. a force-torque sensor, with or without tf2's
+leading "/"; empty = the base link) and
 ``joint_states``. The wrench is moved to the tool (Craig's force-moment transform) and ``~/joint_efforts``
 (sensor_msgs/JointState: name, position, effort = J_tool^T F_tool, plus g(q) with ``gravity_compensation``) is
 published for each wrench, and for each joint_states message when gravity compensation is on (a wrench older
@@ -20,7 +21,7 @@ from velkin_core import statics
 from velkin_msgs_adapters.geometry import array_to_wrench_stamped, wrench_stamped_to_array
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 
-from .node_common import DEFAULT_QOS, VelkinNode, run_node
+from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
 
 
 class WrenchToTorque(VelkinNode):
@@ -83,7 +84,7 @@ class WrenchToTorque(VelkinNode):
             return
         try:
             F, frame_id = wrench_stamped_to_array(msg)
-            source = frame_id or self.robot.base
+            source = frame_name(frame_id) or self.robot.base
             self.robot.frame(source)  # unknown frame_id -> VelkinError naming the known ones
         except VelkinError as e:
             self.drop("bad_wrench", str(e))
