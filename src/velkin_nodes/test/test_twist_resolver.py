@@ -240,7 +240,8 @@ def test_limits_never_exceeded_over_a_long_random_twist_stream(harness, tmp_path
     while len(states) < 1500 and time.monotonic() < deadline:  # 3 s of the simulated arm at 500 Hz
         xi = 0.9 * xi + rng.normal(0.0, 0.6, 6)  # a random walk, often beyond what the arm can do
         pub.publish(array_to_twist_stamped(xi, rng.choice(["", "tool0"])))
-        harness.spin_for(0.002)
+        steps = len(states)  # one command per simulated step, however fast this machine runs the timer
+        harness.spin_until(lambda: len(states) > steps, 1.0)
     harness.spin_for(0.1)
     assert len(states) > 800 and len(out) > 800
     qd = np.array([m.velocity for m in out])
