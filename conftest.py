@@ -1,7 +1,10 @@
 """Test set-up shared by every test directory: ROS 2 isolation.
 
 DDS discovery stays on this host, and each test module talks in its own
-ROS_DOMAIN_ID, so node tests neither hear each other nor a concurrent run.
+ROS_DOMAIN_ID. Domain ids are few (1..101) and other ROS users on the host may
+be on any of them, so the node tests also put their nodes in a namespace of
+their own (src/velkin_nodes/test/conftest.py, tests/test_e2e_nodes.py): that,
+not the domain id, is what keeps foreign traffic out.
 """
 import itertools
 import os
