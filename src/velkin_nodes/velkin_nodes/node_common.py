@@ -189,9 +189,12 @@ class VelkinNode(Node):
             constraints.append("one of: " + ", ".join(str(c) for c in choices))
         if constraints:
             d.additional_constraints = "; ".join(constraints)
-        expected = " ".join([_TYPE_WORDS[type_] + (" (or a number)" if numbers_as_text else "")] + constraints[:1])
+        # What a valid value is, for the messages: "a number in [1.0, 5000.0]", "a string, one of: base, tool, space".
+        expected = _TYPE_WORDS[type_] + (" (or a number)" if numbers_as_text else "")
+        if range is not None:
+            expected += f" in [{lo}, {hi}]"
         if choices:
-            expected = constraints[-1]
+            expected += ", " + constraints[-1]
         spec = ParamSpec(name, default, description, type_, expected, tuple(choices) if choices else None, validate, apply,
                          list_of, numbers_as_text)
         self._specs[name] = spec
