@@ -20,15 +20,15 @@ def cap_twist(twist, max_linear, max_angular):
     double (it is only reported); the capped twist is exact to rounding.
     """
     t = np.asarray(twist, dtype=float)
-    m = float(np.max(np.abs(t)))
+    values = t.tolist()  # six Python floats: the arithmetic below costs ~1 us instead of ~10 us in numpy calls
+    m = max(map(abs, values))
     if m == 0.0:
         return t, 1.0
-    u = t / m  # every |u_i| <= 1: the norms below cannot overflow
     k = m  # s * m
-    for part, cap in ((u[:3], max_linear), (u[3:], max_angular)):
-        norm = math.hypot(*part)
+    for part, cap in ((values[:3], max_linear), (values[3:], max_angular)):
+        norm = math.hypot(*(c / m for c in part))  # of twist / m, every |component| <= 1: cannot overflow
         if norm * m > cap:  # |part of t| > cap; norm * m may be inf, the comparison still holds
             k = min(k, cap / norm)
     if k >= m:
         return t, 1.0
-    return u * k, k / m
+    return (t / m) * k, k / m

@@ -39,7 +39,6 @@ from velkin_core.speed import cap_twist
 from velkin_msgs_adapters.arrays import velocities_to_multiarray
 from velkin_msgs_adapters.diagnostics import diagnostic_array, diagnostic_status
 from velkin_msgs_adapters.geometry import twist_stamped_to_array, twist_to_array
-from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
 from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
@@ -199,6 +198,9 @@ class TwistResolver(VelkinNode):
         elif self.q is not None and len(self.q) != robot.n:
             self.q = None
         self.names = list(robot.joint_names)
+        # Built once per model, refilled each step (what is published is checked finite before).
+        self._command_msg = JointState(name=self.names)
+        self._state_msg = JointState(name=self.names)
 
     def _initial_positions(self, robot):
         if self.p.initial_positions:
@@ -282,7 +284,7 @@ class TwistResolver(VelkinNode):
 
     def _integrate(self):
         """The simulated arm: joint_states at q (with the velocity it moves at), then q advances by qdot dt."""
-        self.pub_joint_states.publish(arrays_to_joint_state(self.names, self.q, self.qdot, stamp=self._stamp()))
+        self.pub_joint_states.publish(self._joint_state(self._state_msg, self.q, self.qdot))
         self.q = np.clip(self.q + self.qdot * self.dt, self.robot.lower, self.robot.upper)
         self.q_time = time.monotonic()
 
@@ -342,11 +344,16 @@ class TwistResolver(VelkinNode):
             self._step_stamp = self.get_clock().now().to_msg()
         return self._step_stamp
 
+    def _joint_state(self, msg, position, velocity):
+        msg.header.stamp = self._stamp()
+        msg.position = position.tolist()
+        msg.velocity = velocity.tolist()
+        return msg
+
     def _publish(self, qdot):
         target = self.q + qdot * self.dt
         self._step_stamp = None
-        stamp = self._stamp()
-        self.pub_command.publish(arrays_to_joint_state(self.names, target, qdot, stamp=stamp))
+        self.pub_command.publish(self._joint_state(self._command_msg, target, qdot))
         self.counters["published"] += 1
         if self.pub_velocity is not None:
             self.pub_velocity.publish(velocities_to_multiarray(qdot))
