@@ -1,4 +1,6 @@
 """velkin demo (what `make demo` runs), shortened: every node, through the wrist singularity, a bag rosbags reads."""
+import os
+
 import numpy as np
 from rosbags.rosbag2 import Reader
 
@@ -8,7 +10,8 @@ from velkin_nodes import demo
 def test_demo_runs_and_records(tmp_path, ros_domain_id):
     output = tmp_path / "bags" / "demo"
     lines = []
-    s, topics, robot = demo.run(str(output), time_scale=0.5, echo=lines.append, domain_id=ros_domain_id)
+    ns = f"/t{os.getpid()}_demo"  # away from other ROS traffic on the domain
+    s, topics, robot = demo.run(str(output), time_scale=0.5, echo=lines.append, domain_id=ros_domain_id, namespace=ns)
     demo.print_summary(s, topics, robot, str(output), echo=lines.append)
     text = "\n".join(lines)
     assert "summary" in text and "through the singularity" in text
@@ -25,7 +28,7 @@ def test_demo_runs_and_records(tmp_path, ros_domain_id):
     for topic in ["/joint_states", "/twist_resolver/joint_command", "/twist_resolver/twist_cmd", "/jacobian_server/jacobian",
                   "/jacobian_server/singularity", "/wrench_to_torque/joint_efforts", "/trajectory_generator/joint_trajectory",
                   "/robot_description"]:
-        assert topics.get(topic, 0) > 0, topic
+        assert topics.get(ns + topic, 0) > 0, topic
     with Reader(output) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert {k: v for k, v in counts.items() if v} == {k: v for k, v in topics.items() if v}

@@ -58,10 +58,11 @@ def _clear_previous(output):
     shutil.rmtree(path)
 
 
-def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None):
+def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None, namespace=""):
     """Run the demo; returns (Summary, bag topic counts, robot). time_scale shortens (< 1) or stretches the script.
 
-    domain_id: the ROS domain (default: ROS_DOMAIN_ID, else rclpy's default).
+    domain_id: the ROS domain (default: ROS_DOMAIN_ID, else rclpy's default). namespace ("/demo1"): every node and
+    topic of the demo in it, /robot_description and /diagnostics included, away from other traffic on the domain.
     """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -94,8 +95,15 @@ def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None):
     nodes = []
     s = Summary()
 
+    def topic(name):
+        return namespace + name
+
+    # The nodes' global topics follow them into the namespace.
+    remaps = [a for name in ("/robot_description", "/diagnostics") for a in ("-r", f"{name}:={topic(name)}")] if namespace else []
+
     def start(cls, **params):
-        node = cls(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        node = cls(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+                   namespace=namespace or None, cli_args=["--ros-args", *remaps] if remaps else None)
         executor.add_node(node)
         nodes.append(node)
         return node
@@ -106,9 +114,9 @@ def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None):
             executor.spin_once(timeout_sec=0.005)
 
     try:
-        driver = rclpy.create_node("velkin_demo", context=context)
+        driver = rclpy.create_node("velkin_demo", namespace=namespace or None, context=context)
         executor.add_node(driver)
-        latched = driver.create_publisher(String, "/robot_description", ROBOT_DESCRIPTION_QOS)
+        latched = driver.create_publisher(String, topic("/robot_description"), ROBOT_DESCRIPTION_QOS)
         latched.publish(String(data=urdf))  # as robot_state_publisher does
         recorder = start(BagRecorder, output=str(output), discovery_period=0.1)
         resolver = start(TwistResolver, robot="ur5e", integrate=True, initial_positions=UR5E_Q0, rate=100.0,
@@ -117,9 +125,9 @@ def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None):
         start(WrenchToTorque, robot="ur5e", gravity_compensation=True)
         planner = start(TrajectoryGenerator, robot="ur5e", profile="quintic")
 
-        driver.create_subscription(JointState, "/twist_resolver/joint_command", lambda m: s.commands.append(list(m.velocity)), 100)
-        driver.create_subscription(JointState, "/joint_states", lambda m: s.q5.append(m.position[4]), 100)
-        driver.create_subscription(Float64, "/jacobian_server/manipulability", lambda m: s.manipulability.append(m.data), 100)
+        driver.create_subscription(JointState, topic("/twist_resolver/joint_command"), lambda m: s.commands.append(list(m.velocity)), 100)
+        driver.create_subscription(JointState, topic("/joint_states"), lambda m: s.q5.append(m.position[4]), 100)
+        driver.create_subscription(Float64, topic("/jacobian_server/manipulability"), lambda m: s.manipulability.append(m.data), 100)
 
         def on_singularity(m):
             st = m.status[0]
@@ -134,20 +142,20 @@ def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None):
             s.statuses[status] = s.statuses.get(status, 0) + 1
 
         applying = []
-        driver.create_subscription(DiagnosticArray, "/jacobian_server/singularity", on_singularity, 100)
-        driver.create_subscription(DiagnosticArray, "/twist_resolver/status", on_status, 100)
-        driver.create_subscription(JointState, "/wrench_to_torque/joint_efforts",
+        driver.create_subscription(DiagnosticArray, topic("/jacobian_server/singularity"), on_singularity, 100)
+        driver.create_subscription(DiagnosticArray, topic("/twist_resolver/status"), on_status, 100)
+        driver.create_subscription(JointState, topic("/wrench_to_torque/joint_efforts"),
                                    lambda m: (s.efforts_under_wrench if applying else s.efforts).append(list(m.effort)), 100)
-        driver.create_subscription(JointState, "/trajectory_generator/joint_command", lambda m: setattr(s, "setpoints", s.setpoints + 1), 100)
-        twist_pub = driver.create_publisher(TwistStamped, "/twist_resolver/twist_cmd", 10)
-        goal_pub = driver.create_publisher(JointState, "/trajectory_generator/goal", 10)
-        wrench_pub = driver.create_publisher(WrenchStamped, "/wrench_to_torque/wrench", 10)
+        driver.create_subscription(JointState, topic("/trajectory_generator/joint_command"), lambda m: setattr(s, "setpoints", s.setpoints + 1), 100)
+        twist_pub = driver.create_publisher(TwistStamped, topic("/twist_resolver/twist_cmd"), 10)
+        goal_pub = driver.create_publisher(JointState, topic("/trajectory_generator/goal"), 10)
+        wrench_pub = driver.create_publisher(WrenchStamped, topic("/wrench_to_torque/wrench"), 10)
 
         echo("velkin demo: ur5e, no hardware; nodes: twist_resolver (integrate), jacobian_server, wrench_to_torque, "
              "trajectory_generator, bag_recorder")
         spin(10.0, until=lambda: server.robot is not None and twist_pub.get_subscription_count() and
              goal_pub.get_subscription_count() and wrench_pub.get_subscription_count() and
-             "/twist_resolver/twist_cmd" in recorder.subscriptions_by_topic and "/joint_states" in recorder.subscriptions_by_topic)
+             topic("/twist_resolver/twist_cmd") in recorder.subscriptions_by_topic and topic("/joint_states") in recorder.subscriptions_by_topic)
         spin(0.3)
         wrist = jacobian(robot, np.array(UR5E_Q0), frame="tool") @ np.array([0, 0, 0, 0, -0.3, 0])
         for name, seconds, twist, frame in SCRIPT:
