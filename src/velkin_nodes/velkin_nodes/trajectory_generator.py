@@ -162,8 +162,8 @@ class TrajectoryGenerator(VelkinNode):
 
     # ------------------------------------------------------------------ execution
 
-    def _elapsed(self):
-        return (self.get_clock().now().nanoseconds - self.plan_start) * 1e-9
+    def _elapsed(self, now=None):
+        return ((now or self.get_clock().now()).nanoseconds - self.plan_start) * 1e-9
 
     def _start(self, plan):
         self.plan = plan
@@ -180,12 +180,13 @@ class TrajectoryGenerator(VelkinNode):
     def on_timer(self):
         if self.plan is None:
             return
-        elapsed = self._elapsed()
+        now = self.get_clock().now()  # one reading: the setpoint's stamp is the time it was evaluated for
+        elapsed = self._elapsed(now)
         q, qd, _ = self.plan.evaluate(min(elapsed, self.plan.duration))
         done = elapsed >= self.plan.duration
         if done:
             qd = np.zeros(self.robot.n)
-        self.pub_command.publish(arrays_to_joint_state(self.robot.joint_names, q, qd, stamp=self.get_clock().now().to_msg()))
+        self.pub_command.publish(arrays_to_joint_state(self.robot.joint_names, q, qd, stamp=now.to_msg()))
         self.counters["setpoints"] += 1
         if done:
             self.plan = None
