@@ -586,7 +586,7 @@ def run_node(node_class, args=None):
         executor = make_executor()
         executor.add_node(node)
         gc.freeze()  # the model, node and executor live for the whole run: keep them out of the GC's scans
-        while not stop:
+        while not stop and node.context.ok():
             executor.spin_once(timeout_sec=0.1)
         return 0
     finally:
