@@ -349,3 +349,19 @@ def test_bad_configurations_raise_the_core_error_naming_q():
         a.metrics([0.1] * 6)
     with pytest.raises(VelkinError, match="metrics"):
         a.analyze(np.zeros((2, 6)))
+
+
+@pytest.mark.parametrize("name", ["ur5e", "panda", "puma560", "stanford", "scara", "planar2r"])
+def test_batch_singular_values_match_the_svd_to_1e_12(name):
+    """The batched Gram-matrix eigenvalues (Jacobi over blocks) against numpy's SVD of the task Jacobian, wherever
+    s_r >= 1e-3 s_1 (below, the Gram matrix's rounding grows as eps s_1^2 / s_r)."""
+    a = analyzer(name)
+    Q = np.random.default_rng(3).uniform(-PI, PI, (3000, a.robot.n))
+    B = a.metrics(Q)
+    S = np.linalg.svd(jacobian(a.robot, Q)[:, list(a.structure.task)], compute_uv=False)
+    ok = S[:, a.structure.rank - 1] >= 1e-3 * S[:, 0]
+    assert ok.sum() > 1000
+    np.testing.assert_allclose(B.metrics.singular_values[ok], S[ok], rtol=0, atol=1e-12)
+    r = a.structure.rank
+    np.testing.assert_allclose(B.metrics.manipulability[ok], np.prod(S[ok, :r], axis=1), rtol=1e-9)
+    np.testing.assert_allclose(B.metrics.condition_number[ok], S[ok, 0] / S[ok, r - 1], rtol=1e-9)

@@ -37,20 +37,27 @@ leave only to one side along the lost direction (a fold: stretched, folded, or a
 inner cylinder); ``"interior"`` when it can move both ways or the second-order term vanishes (aligned
 axes). The test runs at the nearest singular configuration (``SingularityAnalyzer.nearest_singular``).
 
-Batches (``SingularityAnalyzer.metrics``) take the singular values from the Gram matrices J J^T (a
-batched SVD costs twice as much): values below ~1e-7 s1 are not resolved, far below any useful
-threshold; chunks of the batch run on a small thread pool.
+Batches (``SingularityAnalyzer.metrics``) run in compiled code (``batch_metrics``), one configuration
+at a time, allocation-free: the singular values come from the eigenvalues of the Gram matrices J J^T
+(Jacobi rotations over blocks of configurations for the task, the closed form on the 3x3 blocks of
+J_v, J_w): values below ~1e-7 s1
+are not resolved, far below any useful threshold. Chunks of the batch run on a small thread pool (the
+kernels release the GIL). One configuration (``analyze``) uses numpy's SVD, which also gives the
+singular vectors.
 """
 
+import math
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
+from .chain import BASE, jacobian_columns_into, link_poses_into, reference_pose_into
 from .errors import VelkinError
 from .jdot import jacobian_dot
-from .kinematics import cross, jacobian
+from .jit import kernel
+from .kinematics import cross, jacobian, reference_target
 
 ROWS = ("vx", "vy", "vz", "wx", "wy", "wz")
 CLASSES = ("wrist", "elbow", "shoulder")
@@ -59,8 +66,370 @@ SIGMA_THRESHOLD = 1e-3
 CLASS_THRESHOLD = 0.01
 _SAMPLES = 6
 _PARALLEL = 1e-9
-_BATCH_CHUNK = 4096
+_BATCH_CHUNK = 4096  # configurations per thread-pool task
+_BLOCK = 64  # configurations per Jacobi block (batch_metrics)
+GRAM_RANK_RTOL = 1e-7  # rank tolerance relative to s1 for Gram-matrix singular values (batches)
 _POOL = ThreadPoolExecutor(max(1, min(os.cpu_count() or 1, 8)), thread_name_prefix="velkin-singularity")
+
+
+# --- compiled kernels: one configuration at a time, batches loop inside compiled code ----------------------
+
+
+@kernel
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@kernel
+def _cross3_into(a, b, out):
+    """out = a x b (3,); out aliases neither."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@kernel
+def _perpendicular_into(x, z, out):
+    """out = x - (x.z) z: the part of x orthogonal to the unit vector z."""
+    d = _dot3(x, z)
+    for i in range(3):
+        out[i] = x[i] - d * z[i]
+
+
+@kernel
+def axis_lines_into(J, p, z, o):
+    """Joint axes as lines from a base-frame Jacobian J (6, n) at the tool point p (3,): unit directions z (n, 3) and
+    the points o (n, 3) on them nearest p. Revolute columns are [z x (p - o); z] (Spong eq. 4.53), so o = p + z x v."""
+    for i in range(J.shape[1]):
+        z[i, 0], z[i, 1], z[i, 2] = J[3, i], J[4, i], J[5, i]
+        v0, v1, v2 = J[0, i], J[1, i], J[2, i]
+        o[i, 0] = p[0] + (z[i, 1] * v2 - z[i, 2] * v1)
+        o[i, 1] = p[1] + (z[i, 2] * v0 - z[i, 0] * v2)
+        o[i, 2] = p[2] + (z[i, 0] * v1 - z[i, 1] * v0)
+
+
+@kernel
+def closest_point_into(o1, d1, o2, d2, out):
+    """Point of line (o1, d1) nearest line (o2, d2), unit directions, not parallel: o1 + s d1 with
+    s = (b e - d) / (1 - b^2), b = d1.d2, d = d1.(o1 - o2), e = d2.(o1 - o2)."""
+    w0, w1, w2 = o1[0] - o2[0], o1[1] - o2[1], o1[2] - o2[2]
+    b = _dot3(d1, d2)
+    e = d2[0] * w0 + d2[1] * w1 + d2[2] * w2
+    d = d1[0] * w0 + d1[1] * w1 + d1[2] * w2
+    s = (b * e - d) / (1.0 - b * b)
+    for i in range(3):
+        out[i] = o1[i] + s * d1[i]
+
+
+@kernel
+def class_measures_into(J, p, wrist, elbow, shoulder, reach, z, o, scratch, out):
+    """Class measures (module docstring) of one configuration into out (3,) in the order of CLASSES, NaN where a
+    class does not apply: J (6, n) base frame at the tool point p (3,); wrist: wrist joint indices (0..3 of them);
+    elbow: the parallel elbow pair or (-1, -1); shoulder: whether the shoulder class applies; reach: the length
+    scale; z, o (n, 3) and scratch (5, 3): caller-owned buffers.
+
+    wrist: |det[z_a z_b z_c]| for three wrist axes, |z_a x z_b| for two. elbow: |sin| of the angle between the
+    links o_i -> o_j -> W seen along the elbow axes z_i, |z.(a x b)| / (|a| |b|) with a, b the parts of o_j - o_i and
+    W - o_j orthogonal to z_i. shoulder: |n.(W' - o_0)| / (|n| reach), n = z_0 x z_1 (distance of W' from the plane
+    through axis 1 parallel to axis 2).
+    """
+    axis_lines_into(J, p, z, o)
+    first, last, u = scratch[0], scratch[1], scratch[2]
+    out[0] = out[1] = out[2] = np.nan
+    k = wrist.shape[0]
+    if k >= 2:
+        if k == 3:
+            _cross3_into(z[wrist[1]], z[wrist[2]], u)
+            out[0] = abs(_dot3(z[wrist[0]], u))
+        else:
+            _cross3_into(z[wrist[0]], z[wrist[1]], u)
+            out[0] = math.sqrt(_dot3(u, u))
+        closest_point_into(o[wrist[0]], z[wrist[0]], o[wrist[1]], z[wrist[1]], first)
+        closest_point_into(o[wrist[k - 2]], z[wrist[k - 2]], o[wrist[k - 1]], z[wrist[k - 1]], last)
+    else:
+        src = o[wrist[0]] if k == 1 else p
+        for r in range(3):
+            first[r] = last[r] = src[r]
+    if elbow[0] >= 0:
+        i, j = elbow[0], elbow[1]
+        a, b = scratch[3], scratch[4]
+        for r in range(3):
+            u[r] = o[j, r] - o[i, r]
+        _perpendicular_into(u, z[i], a)
+        for r in range(3):
+            u[r] = first[r] - o[j, r]
+        _perpendicular_into(u, z[i], b)
+        na, nb = math.sqrt(_dot3(a, a)), math.sqrt(_dot3(b, b))
+        _cross3_into(a, b, u)
+        out[1] = abs(_dot3(z[i], u)) / max(na * nb, 1e-300)
+    if shoulder:
+        _cross3_into(z[0], z[1], u)
+        w0, w1, w2 = last[0] - o[0, 0], last[1] - o[0, 1], last[2] - o[0, 2]
+        out[2] = abs(u[0] * w0 + u[1] * w1 + u[2] * w2) / (math.sqrt(_dot3(u, u)) * reach)
+
+
+@kernel
+def classes_into(measures, applies, singular, threshold, out):
+    """out (3,) bool: an applicable class c (``applies[c]``) holds when the configuration is singular and its measure
+    is <= threshold or the smallest of the applicable measures (none is the smallest when one of them is NaN)."""
+    low = np.inf
+    for c in range(3):
+        if applies[c]:
+            low = measures[c] if math.isnan(measures[c]) else min(low, measures[c])
+            if math.isnan(low):
+                break
+    for c in range(3):
+        m = measures[c]
+        out[c] = applies[c] and singular and (m <= threshold or m == low)
+
+
+@kernel
+def eigenvalues_3_into(G, r0, out):
+    """Eigenvalues (descending) of the symmetric 3x3 block G[r0:r0+3, r0:r0+3] into out[0:3]; absolute accuracy
+    ~ eps |A|.
+
+    The largest in closed form (Smith 1961, CACM 4(4)): q = tr(A) / 3, p = sqrt(tr((A - qI)^2) / 6),
+    lambda_1 = q + 2 p cos(acos(det((A - qI) / p) / 2) / 3). The other two from the 2x2 matrix A takes on the
+    plane orthogonal to lambda_1's eigenvector v (deflation), m +- sqrt(((a - d) / 2)^2 + b^2): the closed form
+    alone loses half the digits of a repeated eigenvalue. v is the largest cross product of two rows of
+    A - lambda_1 I (any axis when A = lambda_1 I).
+    """
+    a00, a11, a22 = G[r0, r0], G[r0 + 1, r0 + 1], G[r0 + 2, r0 + 2]
+    a01, a02, a12 = G[r0, r0 + 1], G[r0, r0 + 2], G[r0 + 1, r0 + 2]
+    q = (a00 + a11 + a22) / 3.0
+    d0, d1, d2 = a00 - q, a11 - q, a22 - q
+    p = math.sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
+    det = d0 * (d1 * d2 - a12 * a12) - a01 * (a01 * d2 - a12 * a02) + a02 * (a01 * a12 - d1 * a02)
+    r = det / (2.0 * p**3) if p > 0 else 1.0
+    first = q + 2.0 * p * math.cos(math.acos(min(max(r, -1.0), 1.0)) / 3.0)
+    b00, b11, b22 = a00 - first, a11 - first, a22 - first  # rows of A - lambda_1 I: (b00 a01 a02), (a01 b11 a12), ...
+    best, v0, v1, v2 = -1.0, 1.0, 0.0, 0.0
+    for x0, x1, x2, y0, y1, y2 in (
+        (b00, a01, a02, a01, b11, a12),
+        (b00, a01, a02, a02, a12, b22),
+        (a01, b11, a12, a02, a12, b22),
+    ):
+        c0, c1, c2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+        norm = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        if norm > best:
+            best, v0, v1, v2 = norm, c0, c1, c2
+    if best > 0:
+        v0, v1, v2 = v0 / best, v1 / best, v2 / best
+    else:
+        v0, v1, v2 = 1.0, 0.0, 0.0
+    if abs(v0) < 0.9:  # e2 = x or y cross v, normalised; e3 = v x e2
+        e0, e1, e2 = 0.0, -v2, v1
+    else:
+        e0, e1, e2 = v2, 0.0, -v0
+    norm = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    e0, e1, e2 = e0 / norm, e1 / norm, e2 / norm
+    f0, f1, f2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0
+    Ae0 = (b00 * e0 + a01 * e1 + a02 * e2) + first * e0
+    Ae1 = (a01 * e0 + b11 * e1 + a12 * e2) + first * e1
+    Ae2 = (a02 * e0 + a12 * e1 + b22 * e2) + first * e2
+    Af0 = (b00 * f0 + a01 * f1 + a02 * f2) + first * f0
+    Af1 = (a01 * f0 + b11 * f1 + a12 * f2) + first * f1
+    Af2 = (a02 * f0 + a12 * f1 + b22 * f2) + first * f2
+    c22 = e0 * Ae0 + e1 * Ae1 + e2 * Ae2
+    c33 = f0 * Af0 + f1 * Af1 + f2 * Af2
+    c23 = e0 * Af0 + e1 * Af1 + e2 * Af2
+    mean, half = 0.5 * (c22 + c33), math.hypot(0.5 * (c22 - c33), c23)
+    out[0], out[1], out[2] = first, min(mean + half, first), mean - half
+
+
+@kernel
+def jacobi_eigenvalues_block(A, k, rotation):
+    """Diagonalise a block of symmetric matrices A (k, k, B), upper triangles, one matrix per last index, by cyclic
+    Jacobi rotations (Golub & Van Loan, Matrix Computations, 4th ed., alg. 8.5.3): the eigenvalues are left on the
+    diagonals (unsorted). rotation (2, B) is scratch. All B matrices take the same rotations' steps, so the loops
+    over the block run as vector instructions; sweeps go on until every off-diagonal part is below
+    1e-16 times its diagonal (quadratic convergence: 5 or 6 sweeps for 6x6), at most 16.
+
+    Each rotation zeroes a_pq: theta = (a_qq - a_pp) / (2 a_pq), t = sign(theta) / (|theta| + sqrt(theta^2 + 1)),
+    computed as t = 2 a_pq sign(delta) / (|delta| + sqrt(delta^2 + 4 a_pq^2)), delta = a_qq - a_pp (0 when a_pq = 0);
+    h = sqrt(t^2 + 1), c = 1 / h, s = t c; a_pp -= t a_pq, a_qq += t a_pq and, with tau = s / (1 + c) = t / (1 + h),
+    for r != p, q: a_rp -= s (a_rq + tau a_rp), a_rq += s (a_rp - tau a_rq) (Rutishauser's form). The divisions
+    and square roots bound the speed: two of each per rotation.
+    """
+    B = A.shape[2]
+    for _ in range(16):
+        converged = True
+        for c in range(B):
+            off, diag = 0.0, 0.0
+            for p in range(k):
+                diag += A[p, p, c] * A[p, p, c]
+                for q in range(p + 1, k):
+                    off += A[p, q, c] * A[p, q, c]
+            if off > 1e-32 * diag:
+                converged = False
+                break
+        if converged:
+            return
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                for c in range(B):
+                    apq, app, aqq = A[p, q, c], A[p, p, c], A[q, q, c]
+                    delta = aqq - app
+                    t = math.copysign(1.0, delta) * 2.0 * apq / (abs(delta) + math.sqrt(delta * delta + 4.0 * apq * apq))
+                    t = 0.0 if apq == 0.0 else t
+                    h = math.sqrt(t * t + 1.0)
+                    inverse = 1.0 / (h * (1.0 + h))
+                    A[p, p, c] = app - t * apq
+                    A[q, q, c] = aqq + t * apq
+                    A[p, q, c] = 0.0
+                    rotation[0, c] = t * (1.0 + h) * inverse  # s = t c, c = 1 / h
+                    rotation[1, c] = t * h * inverse  # tau = s / (1 + c) = t / (1 + h)
+                for r in range(k):
+                    if r == p or r == q:
+                        continue
+                    i1, j1 = (r, p) if r < p else (p, r)
+                    i2, j2 = (r, q) if r < q else (q, r)
+                    for c in range(B):
+                        sn, tau = rotation[0, c], rotation[1, c]
+                        arp, arq = A[i1, j1, c], A[i2, j2, c]
+                        A[i1, j1, c] = arp - sn * (arq + tau * arp)
+                        A[i2, j2, c] = arq + sn * (arp - tau * arq)
+
+
+@kernel
+def descending_roots_into(A, k, c, s):
+    """s[:k] = sqrt(max(lambda, 0)) of the diagonal lambda of A[:k, :k, c], descending: singular values from the
+    eigenvalues of a Gram matrix."""
+    for i in range(k):  # insertion sort, descending
+        x = A[i, i, c]
+        j = i
+        while j > 0 and s[j - 1] < x:
+            s[j] = s[j - 1]
+            j -= 1
+        s[j] = x
+    for i in range(k):
+        s[i] = math.sqrt(max(s[i], 0.0))
+
+
+@kernel
+def metrics_into(s, r, tol, out):
+    """Measures of singular values s (k,) descending, generic rank r, rank tolerance tol, into out (5,):
+    [numerical rank (count of s_i > tol), manipulability w = s_1 ... s_r (Yoshikawa 1985: sqrt(det(J J^T))),
+    condition number s_1 / s_r (inf when s_r is not > 0), its inverse s_r / s_1 (0 when s_1 is not > 0), s_r]."""
+    rank, w = 0, 1.0
+    for i in range(s.shape[0]):
+        if s[i] > tol:
+            rank += 1
+    for i in range(r):
+        w *= s[i]
+    last = s[r - 1]
+    out[0] = rank
+    out[1] = w
+    out[2] = s[0] / last if last > 0 else np.inf
+    out[3] = last / s[0] if s[0] > 0 else 0.0
+    out[4] = last
+
+
+@kernel
+def metrics_rows(S, r, tol, out):
+    """metrics_into for each row of S (N, k) with tolerances tol (N,): out (N, 5)."""
+    for i in range(S.shape[0]):
+        metrics_into(S[i], r, tol[i], out[i])
+
+
+@kernel
+def task_gram_into(J, rows, G, A, c):
+    """The smaller Gram matrix of the task Jacobian J[rows] (m, n) into the upper triangle of A[:k, :k, c],
+    k = min(m, n): J_t J_t^T (from G = J J^T, the caller's) when m <= n, else J_t^T J_t."""
+    m, n = rows.shape[0], J.shape[1]
+    if m <= n:
+        for a in range(m):
+            for b in range(a, m):
+                A[a, b, c] = G[rows[a], rows[b]]
+    else:
+        for a in range(n):
+            for b in range(a, n):
+                x = 0.0
+                for i in range(m):
+                    x += J[rows[i], a] * J[rows[i], b]
+                A[a, b, c] = x
+
+
+@kernel
+def gram_into(J, G):
+    """G = J J^T (6, 6) of J (6, n)."""
+    for a in range(6):
+        for b in range(a, 6):
+            x = 0.0
+            for i in range(J.shape[1]):
+                x += J[a, i] * J[b, i]
+            G[a, b] = G[b, a] = x
+
+
+@kernel
+def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, reach, applies, thresholds,
+                  J, T, S, Sv, Sw, M, measures, classes, singular):
+    """Singularity metrics of a batch Q (N, n) (SingularityAnalyzer.metrics), in blocks of _BLOCK configurations.
+
+    Per configuration i: base-frame Jacobian J[i] (6, n) and tool pose T[i] (3, 4) (chain.jacobian_batch's
+    arithmetic); G = J J^T; the singular values of J_v, J_w, Sv[i], Sw[i], from the closed-form eigenvalues of G's
+    diagonal 3x3 blocks; the task singular values S[i] from the eigenvalues of its Gram matrix (task_gram_into,
+    jacobi_eigenvalues_block over the block); M[i] (3, 5) their metrics_into (task, linear, angular; generic ranks
+    ``ranks``, rank tolerance GRAM_RANK_RTOL s_1); singular[i]: the task's s_r <= thresholds[0]; measures[i] (3,),
+    classes[i] (3,) as class_measures_into, classes_into (threshold thresholds[1]).
+    """
+    n, N, k, kb = chain.shape[0], Q.shape[0], S.shape[1], Sv.shape[1]
+    poses, G, e = np.empty((n, 3, 4)), np.empty((6, 6)), np.empty(6)
+    z, o, scratch, p = np.empty((n, 3)), np.empty((n, 3)), np.empty((5, 3)), np.empty(3)
+    A, rotation = np.empty((k, k, _BLOCK)), np.empty((2, _BLOCK))
+    any_class = applies[0] or applies[1] or applies[2]
+    for start in range(0, N, _BLOCK):
+        size = min(_BLOCK, N - start)
+        for c in range(_BLOCK):
+            if c >= size:  # pad the block with identity matrices (no rotations)
+                for a in range(k):
+                    for b in range(a, k):
+                        A[a, b, c] = 1.0 if a == b else 0.0
+                continue
+            i = start + c
+            Ji = J[i]
+            link_poses_into(chain, Q[i], link, poses)
+            reference_pose_into(poses, link, target, T[i])
+            jacobian_columns_into(chain, poses, link, T[i], BASE, Ji)
+            gram_into(Ji, G)
+            task_gram_into(Ji, rows, G, A, c)
+            eigenvalues_3_into(G, 0, e)
+            eigenvalues_3_into(G, 3, e[3:])
+            for a in range(kb):
+                Sv[i, a], Sw[i, a] = math.sqrt(max(e[a], 0.0)), math.sqrt(max(e[3 + a], 0.0))
+            metrics_into(Sv[i], ranks[1], GRAM_RANK_RTOL * Sv[i, 0], M[i, 1])
+            metrics_into(Sw[i], ranks[2], GRAM_RANK_RTOL * Sw[i, 0], M[i, 2])
+        jacobi_eigenvalues_block(A, k, rotation)
+        for c in range(size):
+            i = start + c
+            descending_roots_into(A, k, c, S[i])
+            metrics_into(S[i], ranks[0], GRAM_RANK_RTOL * S[i, 0], M[i, 0])
+            singular[i] = S[i, ranks[0] - 1] <= thresholds[0]
+            if any_class:
+                p[0], p[1], p[2] = T[i, 0, 3], T[i, 1, 3], T[i, 2, 3]
+                class_measures_into(J[i], p, wrist, elbow, shoulder, reach, z, o, scratch, measures[i])
+                classes_into(measures[i], applies, singular[i], thresholds[1], classes[i])
+
+
+@kernel
+def eigenvalues_3_rows(A, out):
+    """eigenvalues_3_into for each of A (N, 3, 3): out (N, 3)."""
+    for i in range(A.shape[0]):
+        eigenvalues_3_into(A[i], 0, out[i])
+
+
+@kernel
+def class_measures_rows(J, P, wrist, elbow, shoulder, reach, applies, singular, threshold, measures, classes):
+    """class_measures_into and classes_into for each configuration of J (N, 6, n), P (N, 3), singular (N,):
+    measures (N, 3), classes (N, 3)."""
+    n = J.shape[2]
+    z, o, scratch = np.empty((n, 3)), np.empty((n, 3)), np.empty((5, 3))
+    for k in range(J.shape[0]):
+        class_measures_into(J[k], P[k], wrist, elbow, shoulder, reach, z, o, scratch, measures[k])
+        classes_into(measures[k], applies, singular[k], threshold, classes[k])
+
+
+# --- the metrics as functions of arrays (over the kernels) --------------------------------------------------
 
 
 def rank_tolerance(s, shape):
@@ -68,26 +437,37 @@ def rank_tolerance(s, shape):
     return s[..., 0] * max(shape[-2:]) * np.finfo(float).eps
 
 
+def _metric_table(s, r, tol):
+    """metrics_into over singular values s (..., k) with tolerances tol (broadcast to (...)): (..., 5)."""
+    s = np.asarray(s, dtype=float)
+    k = s.shape[-1]
+    if not 1 <= r <= k:
+        raise VelkinError(f"r: expected a generic rank in [1, {k}] for {k} singular values, got {r!r}")
+    S = np.ascontiguousarray(s.reshape(-1, k))
+    t = np.ascontiguousarray(np.broadcast_to(np.asarray(tol, dtype=float), s.shape[:-1]).reshape(-1))
+    out = np.empty((S.shape[0], 5))
+    metrics_rows(S, int(r), t, out)
+    return out.reshape(s.shape[:-1] + (5,))
+
+
 def numerical_rank(s, tol):
     """Number of singular values above tol (tol per configuration)."""
-    return np.count_nonzero(s > np.asarray(tol)[..., None], axis=-1)
+    return _metric_table(s, 1, tol)[..., 0].astype(np.intp)[()]
 
 
 def manipulability(s, r):
     """Yoshikawa's w = sqrt(det(J J^T)) = s1 s2 ... s_r over the r generically non-zero singular values."""
-    return np.prod(s[..., :r], axis=-1)
+    return _metric_table(s, r, 0.0)[..., 1][()]
 
 
 def condition_number(s, r):
     """kappa = s1 / s_r (inf at a singularity)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(s[..., r - 1] > 0, s[..., 0] / s[..., r - 1], np.inf)
+    return _metric_table(s, r, 0.0)[..., 2][()]
 
 
 def inverse_condition(s, r):
     """1 / kappa = s_r / s1 in [0, 1] (0 at a singularity or for a zero Jacobian)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(s[..., 0] > 0, s[..., r - 1] / s[..., 0], 0.0)
+    return _metric_table(s, r, 0.0)[..., 3][()]
 
 
 def manipulability_gradient(J, dJ, r):
@@ -100,54 +480,11 @@ def manipulability_gradient(J, dJ, r):
 
 
 def symmetric_eigenvalues_3(A):
-    """Eigenvalues (descending) of symmetric 3x3 matrices (..., 3, 3), vectorised, absolute accuracy ~ eps |A|.
-
-    The largest in closed form (Smith 1961, CACM 4(4)): q = tr(A) / 3, p = sqrt(tr((A - qI)^2) / 6),
-    lambda_1 = q + 2 p cos(acos(det((A - qI) / p) / 2) / 3). The other two from the 2x2 matrix A takes on the
-    plane orthogonal to lambda_1's eigenvector (deflation), m +- sqrt(((a - d) / 2)^2 + b^2): the closed form
-    alone loses half the digits of a repeated eigenvalue.
-    """
-    a00, a11, a22, a01, a02, a12 = A[..., 0, 0], A[..., 1, 1], A[..., 2, 2], A[..., 0, 1], A[..., 0, 2], A[..., 1, 2]
-    q = (a00 + a11 + a22) / 3.0
-    d0, d1, d2 = a00 - q, a11 - q, a22 - q
-    p = np.sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
-    det = d0 * (d1 * d2 - a12 * a12) - a01 * (a01 * d2 - a12 * a02) + a02 * (a01 * a12 - d1 * a02)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.where(p > 0, det / (2.0 * p**3), 1.0)
-    first = q + 2.0 * p * np.cos(np.arccos(np.clip(r, -1.0, 1.0)) / 3.0)
-    # Eigenvector of lambda_1: the largest cross product of two rows of A - lambda_1 I (components first).
-    rows = np.stack([np.stack([a00 - first, a01, a02]), np.stack([a01, a11 - first, a12]), np.stack([a02, a12, a22 - first])])
-    candidates = np.stack([cross(rows[0], rows[1], axis=0), cross(rows[0], rows[2], axis=0), cross(rows[1], rows[2], axis=0)])
-    norms = np.sqrt(np.sum(candidates * candidates, axis=1))
-    best = np.argmax(norms, axis=0)
-    v = np.take_along_axis(candidates, best[None, None], axis=0)[0]
-    length = np.take_along_axis(norms, best[None], axis=0)[0]
-    unit_x = np.zeros_like(v)
-    unit_x[0] = 1.0
-    v = np.where(length > 0, v / np.where(length > 0, length, 1.0), unit_x)  # A = lambda_1 I: any axis
-    zero = np.zeros_like(v[0])
-    e2 = np.where(np.abs(v[0]) < 0.9, np.stack([zero, -v[2], v[1]]), np.stack([v[2], zero, -v[0]]))  # x or y cross v
-    e2 /= np.sqrt(np.sum(e2 * e2, axis=0))
-    e3 = cross(v, e2, axis=0)
-    Ae2 = np.stack([np.sum(rows[i] * e2, axis=0) for i in range(3)]) + first * e2
-    Ae3 = np.stack([np.sum(rows[i] * e3, axis=0) for i in range(3)]) + first * e3
-    c22, c33, c23 = np.sum(e2 * Ae2, axis=0), np.sum(e3 * Ae3, axis=0), np.sum(e2 * Ae3, axis=0)
-    mean, half = 0.5 * (c22 + c33), np.hypot(0.5 * (c22 - c33), c23)
-    return np.stack([first, np.minimum(mean + half, first), mean - half], axis=-1)
-
-
-def gram_singular_values(G):
-    """Singular values (..., k), descending, of A from its Gram matrix G = A A^T or A^T A (..., k, k): sqrt of the
-    eigenvalues. About twice as fast as a batched SVD of A, but values below ~sqrt(eps) s1 are not resolved."""
-    return np.sqrt(np.maximum(np.linalg.eigvalsh(G)[..., ::-1], 0.0))
-
-
-def block_singular_values(G):
-    """gram_singular_values of a 3-row block from its 3x3 Gram matrix (..., 3, 3), by the closed-form eigenvalues."""
-    return np.sqrt(np.maximum(symmetric_eigenvalues_3(G), 0.0))
-
-
-GRAM_RANK_RTOL = 1e-7  # rank tolerance relative to s1 for Gram-matrix singular values (batches)
+    """Eigenvalues (descending) of symmetric 3x3 matrices (..., 3, 3), absolute accuracy ~ eps |A| (eigenvalues_3_into)."""
+    A = np.asarray(A, dtype=float)
+    out = np.empty(A.shape[:-2] + (3,))
+    eigenvalues_3_rows(np.ascontiguousarray(A.reshape(-1, 3, 3)), out.reshape(-1, 3))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,11 +499,14 @@ class Metrics:
     sigma_min: np.ndarray
 
 
+def _metrics(s, table):
+    """Metrics from singular values s (..., k) and their metric table (..., 5) (metrics_into)."""
+    return Metrics(s, table[..., 0].astype(np.intp)[()], table[..., 1][()], table[..., 2][()], table[..., 3][()], table[..., 4][()])
+
+
 def metrics_from_singular_values(s, r, tol):
     """Metrics of a Jacobian (block) with singular values s, generic rank r and rank tolerance tol."""
-    return Metrics(s, numerical_rank(s, tol), manipulability(s, r), condition_number(s, r), inverse_condition(s, r), s[..., r - 1])
-
-
+    return _metrics(s, _metric_table(s, r, tol))
 @dataclass(frozen=True, eq=False)
 class Ellipsoid:
     """Principal axes (3, 3), one unit vector per column, and semi-axis lengths (3,), in the Jacobian's axes."""
@@ -225,56 +565,25 @@ def _span_rows(blocks, offset):
     return inside, basis.shape[1]
 
 
-def axis_lines(J, p, joints):
-    """Joint axes as lines from base-frame Jacobians (6, n) or (N, 6, n) at tool points p (3,) or (N, 3).
-
-    Returns unit directions z and the points o on them nearest p, each (k, 3) or (k, 3, N): vectors
-    keep their components on the first axis (contiguous planes for batches). Revolute columns are
-    [z x (p - o); z] (Spong eq. 4.53), so o = p + z x v.
-    """
-    planes = J if J.ndim == 2 else np.moveaxis(J, 0, -1)
-    z = np.swapaxes(planes[3:, joints], 0, 1)
-    v = np.swapaxes(planes[:3, joints], 0, 1)
-    return z, (p if p.ndim == 1 else p.T)[None] + cross(z, v, axis=1)
-
-
-def _dot(a, b):
-    return np.sum(a * b, axis=0)
-
-
-def _norm(a):
-    return np.sqrt(_dot(a, a))
+def axis_lines(J, p):
+    """Joint axes as lines (axis_lines_into) from base-frame Jacobians (K, 6, n) at tool points p (K, 3): unit
+    directions z and the points o on them nearest p, each (K, n, 3)."""
+    z, o = np.empty((len(J), J.shape[-1], 3)), np.empty((len(J), J.shape[-1], 3))
+    for k in range(len(J)):
+        axis_lines_into(J[k], p[k], z[k], o[k])
+    return z, o
 
 
 def closest_point(o1, d1, o2, d2):
-    """Point of line (o1, d1) nearest line (o2, d2), unit directions, not parallel: o1 + s d1 with
-    s = (b e - d) / (1 - b^2), b = d1.d2, d = d1.(o1 - o2), e = d2.(o1 - o2)."""
-    w = o1 - o2
-    b = _dot(d1, d2)
-    return o1 + (b * _dot(d2, w) - _dot(d1, w)) / (1.0 - b * b) * d1
+    """closest_point_into for lines given as (K, 3) stacks: (K, 3)."""
+    out = np.empty(np.shape(o1))
+    for k in range(len(out)):
+        closest_point_into(o1[k], d1[k], o2[k], d2[k], out[k])
+    return out
 
 
-def _perpendicular(x, z):
-    return x - _dot(x, z) * z
-
-
-def wrist_measure(z):
-    """|det[z_a z_b z_c]| for three wrist axes (3, 3[, N]), |z_a x z_b| for two: 0 when they lose a direction."""
-    if len(z) == 3:
-        return np.abs(_dot(z[0], cross(z[1], z[2], axis=0)))
-    return _norm(cross(z[0], z[1], axis=0))
-
-
-def elbow_measure(z, o_i, o_j, w):
-    """|sin| of the angle between the links o_i -> o_j -> w seen along the parallel elbow axes z: 0 when stretched or folded."""
-    a, b = _perpendicular(o_j - o_i, z), _perpendicular(w - o_j, z)
-    return np.abs(_dot(z, cross(a, b, axis=0))) / np.maximum(_norm(a) * _norm(b), 1e-300)
-
-
-def shoulder_measure(z0, z1, o0, w, reach):
-    """Distance of w from the plane through axis 1 (o0, z0) parallel to axis 2's direction z1, over ``reach``."""
-    normal = cross(z0, z1, axis=0)
-    return np.abs(_dot(normal, w - o0)) / (_norm(normal) * reach)
+def _norms(x):
+    return np.sqrt(np.sum(x * x, axis=-1))
 
 
 @dataclass(frozen=True)
@@ -284,8 +593,9 @@ class ArmStructure:
     task: rows of the task Jacobian; rank, rank_linear, rank_angular: generic ranks of it, of J_v
     and of J_w; arm, wrist: joint indices (0-based; both empty when no class applies); elbow: the
     parallel elbow pair or None; shoulder: whether the shoulder class applies; spherical_wrist:
-    the last three axes meet in one point; reach: a length scale (m), the largest distance of the
-    tool from a revolute axis over the samples.
+    the last three axes meet in one point; reach: a length scale (m) of the tool's offsets d_i = p - o_i
+    from the revolute axes (o_i the axis point nearest the tool p): the largest, over the samples and
+    the three coordinates c, of sqrt(sum_i d_ic^2).
     """
 
     task: tuple
@@ -324,47 +634,36 @@ def natural_task(J):
 def arm_structure(robot, task=None):
     """ArmStructure of a robot; ``task`` (names or row indices) overrides the natural task."""
     J, T = jacobian(robot, _sample_configurations(robot), with_pose=True)
-    p = T[:, :3, 3]
+    p = np.ascontiguousarray(T[:, :3, 3])
     rows = natural_task(J) if task is None else task_rows(task)
     rev = robot.is_revolute
     revolute = np.flatnonzero(rev)
-    reach = max(float(_norm(p.T[None] - axis_lines(J, p, revolute)[1]).max()) if revolute.size else 1.0, 1e-9)
+    z, o = axis_lines(J, p)  # (K, n, 3) over the samples
+    offsets = p[:, None] - o[:, revolute]  # (K, revolute joints, 3)
+    reach = max(float(np.sqrt(np.sum(offsets * offsets, axis=1)).max()) if revolute.size else 1.0, 1e-9)
     r_v, n = _max_rank(J[:, :3]), robot.n
     arm, wrist, elbow, shoulder, spherical = (), (), None, False, False
-    z, o = axis_lines(J, p, np.arange(n))  # (n, 3, K) over the samples
     wrist_pairs = [(k, k + 1) for k in range(r_v, n - 1)]
     if (
         n <= 6
         and 0 < r_v <= n <= r_v + 3
         and _max_rank(J[:, :3, :r_v]) == r_v
         and rev[r_v:].all()
-        and all(_norm(cross(z[a], z[b], axis=0)).min() > 1e-6 for a, b in wrist_pairs)
+        and all(_norms(np.cross(z[:, a], z[:, b])).min() > 1e-6 for a, b in wrist_pairs)
     ):
         arm, wrist = tuple(range(r_v)), tuple(range(r_v, n))
         for i in range(r_v - 1):
-            parallel = _norm(cross(z[i], z[i + 1], axis=0)).max() < _PARALLEL
-            apart = _norm(_perpendicular(o[i + 1] - o[i], z[i])).min() > 1e-6 * reach
+            parallel = _norms(np.cross(z[:, i], z[:, i + 1])).max() < _PARALLEL
+            apart = _norms(np.cross(o[:, i + 1] - o[:, i], z[:, i])).min() > 1e-6 * reach  # distance between the axes
             if rev[i] and rev[i + 1] and parallel and apart:
                 elbow = (i, i + 1)
-        shoulder = bool(r_v == 3 and rev[0] and rev[1] and _norm(cross(z[0], z[1], axis=0)).min() > 1e-6)
+        shoulder = bool(r_v == 3 and rev[0] and rev[1] and _norms(np.cross(z[:, 0], z[:, 1])).min() > 1e-6)
         if len(wrist) == 3:
             a, b = wrist[:2]
-            centre = closest_point(o[a], z[a], o[b], z[b])
-            spherical = bool(max(_norm(cross(centre - o[k], z[k], axis=0)).max() for k in wrist) < 1e-9 * reach)
+            centre = closest_point(o[:, a], z[:, a], o[:, b], z[:, b])
+            spherical = bool(max(_norms(np.cross(centre - o[:, k], z[:, k])).max() for k in wrist) < 1e-9 * reach)
     task_J = J[:, rows]
     return ArmStructure(rows, _max_rank(task_J), r_v, _max_rank(J[:, 3:]), arm, wrist, elbow, shoulder, spherical, reach)
-
-
-def _concatenate(parts):
-    """Join per-chunk results along the batch axis: arrays, dicts and dataclasses of them; other values are shared."""
-    first = parts[0]
-    if isinstance(first, np.ndarray):
-        return np.concatenate(parts)
-    if isinstance(first, dict):
-        return {k: _concatenate([p[k] for p in parts]) for k in first}
-    if isinstance(first, Metrics):
-        return Metrics(*(_concatenate([getattr(p, f.name) for p in parts]) for f in fields(Metrics)))
-    return first
 
 
 @dataclass(frozen=True, eq=False)
@@ -412,49 +711,52 @@ class BatchAnalysis:
 
 class SingularityAnalyzer:
     """Singularity analysis of one robot (immutable; safe to share). Thresholds: ``sigma_threshold`` on s_r
-    (the task Jacobian's smallest generic singular value), ``class_threshold`` on the class measures."""
+    (the task Jacobian's smallest generic singular value), ``class_threshold`` on the class measures.
+
+    A thin workspace over the kernels: the structure and the arguments of ``batch_metrics`` are fixed here once.
+    """
 
     def __init__(self, robot, task=None, sigma_threshold=SIGMA_THRESHOLD, class_threshold=CLASS_THRESHOLD):
         for name, value in (("sigma_threshold", sigma_threshold), ("class_threshold", class_threshold)):
             if not np.isfinite(value) or value < 0:
                 raise VelkinError(f"{name}: expected a finite number >= 0, got {value!r}")
         self.robot = robot
-        self.structure = arm_structure(robot, task)
-        self._rows = list(self.structure.task)
+        self.structure = st = arm_structure(robot, task)
+        self._rows = list(st.task)
         self.sigma_threshold = float(sigma_threshold)
         self.class_threshold = float(class_threshold)
+        self._link, self._target = reference_target(robot)
+        self._task_rows = np.array(st.task, dtype=np.int64)
+        self._ranks = np.array([st.rank, st.rank_linear, st.rank_angular], dtype=np.int64)
+        self._class_args = (
+            np.array(st.wrist, dtype=np.int64),
+            np.array(st.elbow or (-1, -1), dtype=np.int64),
+            bool(st.shoulder),
+            float(st.reach),
+            np.array([c in st.classes for c in CLASSES]),
+        )
+        self._thresholds = np.array([self.sigma_threshold, self.class_threshold])
 
-    def _task_jacobian(self, q):
-        J, T = jacobian(self.robot, q, with_pose=True)
-        return J, T[..., :3, 3], J[..., self._rows, :]
+    def _class_table(self, J, p, singular):
+        """(measures (N, 3), classes (N, 3)) of base-frame Jacobians J (N, 6, n) at tool points p (N, 3)."""
+        N = len(J)
+        measures, classes = np.empty((N, 3)), np.empty((N, 3), dtype=bool)
+        wrist, elbow, shoulder, reach, applies = self._class_args
+        class_measures_rows(
+            np.ascontiguousarray(J, dtype=float), np.ascontiguousarray(p, dtype=float), wrist, elbow, shoulder, reach,
+            applies, np.ascontiguousarray(singular, dtype=bool), self.class_threshold, measures, classes,
+        )
+        return measures, classes
+
+    def _by_class(self, table):
+        """{class: table[..., c]} over the classes this arm can report."""
+        return {c: table[..., k] for k, c in enumerate(CLASSES) if self._class_args[4][k]}
 
     def measures(self, J, p):
         """Class measures {name: () or (N,)} from base-frame Jacobians (6, n) or (N, 6, n) at tool points p (3,) or (N, 3)."""
-        st = self.structure
-        if not st.arm:
-            return {}
-        z, o = axis_lines(J, p, np.arange(self.robot.n))
-        wrist, out = st.wrist, {}
-        if len(wrist) >= 2:
-            out["wrist"] = wrist_measure(z[list(wrist)])
-            first = closest_point(o[wrist[0]], z[wrist[0]], o[wrist[1]], z[wrist[1]])
-            last = closest_point(o[wrist[-2]], z[wrist[-2]], o[wrist[-1]], z[wrist[-1]])
-        else:
-            first = last = o[wrist[0]] if wrist else (p if p.ndim == 1 else p.T)
-        if st.elbow is not None:
-            i, j = st.elbow
-            out["elbow"] = elbow_measure(z[i], o[i], o[j], first)
-        if st.shoulder:
-            out["shoulder"] = shoulder_measure(z[0], z[1], o[0], last, st.reach)
-        return out
-
-    def _classes(self, measures, singular):
-        """Per class: holds when singular and its measure <= class_threshold or it is the smallest measure."""
-        if not measures:
-            return {}
-        values = np.stack([measures[c] for c in measures])
-        nearest = values == values.min(axis=0)
-        return {c: singular & ((values[k] <= self.class_threshold) | nearest[k]) for k, c in enumerate(measures)}
+        J, p = np.asarray(J, dtype=float), np.asarray(p, dtype=float)
+        measures, _ = self._class_table(J.reshape(-1, 6, self.robot.n), p.reshape(-1, 3), np.zeros(J.size // (6 * self.robot.n), bool))
+        return self._by_class(measures if J.ndim == 3 else measures[0])
 
     def analyze(self, q):
         """Analysis of one configuration (n,)."""
@@ -462,10 +764,10 @@ class SingularityAnalyzer:
         if q.ndim != 1:
             raise VelkinError(f"q: expected one configuration ({self.robot.n},), got shape {q.shape}; use metrics() for a batch")
         st = self.structure
-        J, p, A = self._task_jacobian(q)
+        J, T = jacobian(self.robot, q, with_pose=True)
+        p, A = T[:3, 3], J[self._rows]
         U, s, Vt = np.linalg.svd(A)
-        tol = rank_tolerance(s, A.shape)
-        metrics = metrics_from_singular_values(s, st.rank, tol)
+        metrics = metrics_from_singular_values(s, st.rank, rank_tolerance(s, A.shape))
         Jv, Jw = J[:3], J[3:]
         sv, sw = np.linalg.svd(Jv, compute_uv=False), np.linalg.svd(Jw, compute_uv=False)
         linear = metrics_from_singular_values(sv, st.rank_linear, rank_tolerance(sv, Jv.shape))
@@ -481,8 +783,7 @@ class SingularityAnalyzer:
         lost[self._rows] = U[:, : st.rank][:, small[: st.rank]]
         free = np.concatenate([small, np.ones(self.robot.n - s.size, bool)])
         singular = bool(s[st.rank - 1] <= self.sigma_threshold)
-        measures = {c: float(m) for c, m in self.measures(J, p).items()}
-        classes = tuple(c for c, hold in self._classes(measures, singular).items() if hold)
+        measures, classes = self._class_table(J[None], p[None], np.array([singular]))
         return Analysis(
             task=tuple(ROWS[i] for i in st.task),
             metrics=metrics,
@@ -493,47 +794,60 @@ class SingularityAnalyzer:
             null_space=Vt[free].T,
             singular=singular,
             kind=self.kind(q) if singular else None,
-            classes=classes,
-            measures=measures,
+            classes=tuple(c for c, hold in self._by_class(classes[0]).items() if hold),
+            measures={c: float(m) for c, m in self._by_class(measures[0]).items()},
             decoupled=self.decoupled_determinants(J, p) if st.spherical_wrist else None,
         )
 
     def metrics(self, q):
-        """BatchAnalysis of configurations (N, n), vectorised: chunks of the batch run in parallel threads
-        (numpy and LAPACK release the GIL), each without a Python loop over its configurations. Singular
-        values come from the Gram matrices (``gram_singular_values``): rank tolerance GRAM_RANK_RTOL s1."""
+        """BatchAnalysis of configurations (N, n) (``batch_metrics``); chunks of the batch run in parallel threads.
+        Singular values come from the Gram matrices: rank tolerance GRAM_RANK_RTOL s1."""
+        return self.metrics_and_jacobians(q)[0]
+
+    def metrics_and_jacobians(self, q):
+        """(BatchAnalysis, J, T) of configurations (N, n): ``metrics`` and the base-frame Jacobians J (N, 6, n) at the
+        tool origin and the tool poses T (N, 3, 4) (top rows [R | p]) it computed them from."""
         q = self.robot.check_q(q)
         if q.ndim != 2:
             raise VelkinError(f"q: expected a batch (N, {self.robot.n}), got shape {q.shape}; use analyze() for one")
-        chunks = np.array_split(q, max(1, -(-len(q) // _BATCH_CHUNK)))
-        parts = list(_POOL.map(self._metrics_chunk, chunks)) if len(chunks) > 1 else [self._metrics_chunk(q)]
-        return BatchAnalysis(*(_concatenate([getattr(b, f.name) for b in parts]) for f in fields(BatchAnalysis)))
+        q = np.ascontiguousarray(q)
+        st, (N, n) = self.structure, q.shape
+        kb = min(3, n)
+        J, T = np.empty((N, 6, n)), np.empty((N, 3, 4))
+        S, Sv, Sw = np.empty((N, min(len(self._rows), n))), np.empty((N, kb)), np.empty((N, kb))
+        M, measures = np.empty((N, 3, 5)), np.full((N, 3), np.nan)
+        classes, singular = np.zeros((N, 3), dtype=bool), np.empty(N, dtype=bool)
+        wrist, elbow, shoulder, reach, applies = self._class_args
 
-    def _metrics_chunk(self, q):
-        st = self.structure
-        J, p, A = self._task_jacobian(q)
-        G = J @ np.swapaxes(J, -1, -2)  # J J^T: its diagonal blocks are J_v J_v^T and J_w J_w^T
-        m, n = A.shape[-2:]
-        if m > n:
-            task_gram = np.swapaxes(A, -1, -2) @ A  # the smaller Gram matrix
+        def run(part):
+            batch_metrics(
+                self.robot.chain, q[part], self._link, self._target, self._task_rows, self._ranks, wrist, elbow,
+                shoulder, reach, applies, self._thresholds, J[part], T[part], S[part], Sv[part], Sw[part], M[part],
+                measures[part], classes[part], singular[part],
+            )
+
+        parts = [slice(a, min(a + _BATCH_CHUNK, N)) for a in range(0, N, _BATCH_CHUNK)]
+        if len(parts) > 1:
+            list(_POOL.map(run, parts))
         else:
-            task_gram = G if m == 6 else G[:, self._rows][:, :, self._rows]
-        k = min(3, n)
-        s = gram_singular_values(task_gram)
-        sv, sw = block_singular_values(G[:, :3, :3])[:, :k], block_singular_values(G[:, 3:, 3:])[:, :k]
-        metrics = metrics_from_singular_values(s, st.rank, GRAM_RANK_RTOL * s[:, 0])
-        linear = metrics_from_singular_values(sv, st.rank_linear, GRAM_RANK_RTOL * sv[:, 0])
-        angular = metrics_from_singular_values(sw, st.rank_angular, GRAM_RANK_RTOL * sw[:, 0])
-        singular = s[:, st.rank - 1] <= self.sigma_threshold
-        measures = self.measures(J, p)
-        return BatchAnalysis(tuple(ROWS[i] for i in st.task), metrics, linear, angular, singular, measures, self._classes(measures, singular))
+            run(slice(0, N))
+        batch = BatchAnalysis(
+            tuple(ROWS[i] for i in st.task),
+            _metrics(S, M[:, 0]),
+            _metrics(Sv, M[:, 1]),
+            _metrics(Sw, M[:, 2]),
+            singular,
+            self._by_class(measures),
+            self._by_class(classes),
+        )
+        return batch, J, T
 
     def decoupled_determinants(self, J, p):
         """(det J11, det J22) of a spherical wrist (Spong sec. 4.9) from the base-frame J (6, 6) at the tool point p:
         J11 = arm columns of J_v moved to the wrist centre W (v_W = v_p + w x (W - p)), J22 = [z4 z5 z6]; det J = det J11 det J22."""
         arm, wrist = list(self.structure.arm), list(self.structure.wrist)
-        z, o = axis_lines(J, p, wrist[:2])
-        W = closest_point(o[0], z[0], o[1], z[1])
+        z, o = axis_lines(J[None], p[None])
+        W = closest_point(o[:, wrist[0]], z[:, wrist[0]], o[:, wrist[1]], z[:, wrist[1]])[0]
         J11 = J[:3, arm] + cross(J[3:, arm], (W - p)[:, None], axis=0)
         return float(np.linalg.det(J11)), float(np.linalg.det(J[3:, wrist]))
 
