@@ -1,20 +1,26 @@
-"""Bag analysis speed: `velkin analyze` end to end against a rosbags message-by-message baseline, same run.
+"""Bag analysis speed: `velkin analyze` end to end against a plain rosbags read loop, and the batched singularity
+metrics against Jacobian + numpy SVD; every ratio measured in the same run, median of 3.
 
     python benchmarks/bench_analyze.py [--quick] [--messages N] [--keep DIR]
 
-Generates a bag of N sensor_msgs/JointState (default 1,000,000; --quick 50,000) of a UR5e at 500 Hz
+Generates a bag of N sensor_msgs/JointState (default 300,000; --quick 50,000) of a UR5e at 500 Hz
 (position, velocity and effort of 6 joints, the wrist passing through q5 = 0 every 20 s) with
 velkin's BagWriter, then measures:
 
 - velkin: ``velkin analyze BAG --robot ur5e --json --quiet`` in a subprocess (wall time from start to
   exit, imports included; decode + kinematics + metrics + events), and the subprocess's peak RSS;
-- baseline: what a user writes without velkin's bag path: rosbags' Reader and deserialize_cdr per
-  message, the joints picked by name, then per message the core's single-configuration Jacobian and
-  pose, numpy.linalg.svd, manipulability, sigma_min, condition number, a near-singular interval
-  tracker and per-joint velocity maxima. It is timed on the first ``--baseline`` messages (default
-  20,000), and its results there are checked against RecordingAnalyzer on the same samples.
+  also the same analysis in this process (``analyse_bag``: no interpreter start, no imports);
+- baseline: a plain rosbags read loop over the same bag, with no kinematics at all: rosbags' Reader,
+  deserialize_cdr per message, the positions picked by name into a numpy array;
+- batched singularity metrics (issue 10): ``SingularityAnalyzer.metrics`` on N = 100,000 UR5e
+  configurations (Jacobians, singular values of J, J_v, J_w, rank, manipulability, condition number,
+  class measures) against ``jacobian`` + ``numpy.linalg.svd`` (singular values only).
 
-Target (issue 7): >= 100,000 messages/s end to end and >= 3x the baseline's messages/s.
+The analysis is checked once against a per-message computation (core Jacobian + numpy SVD per
+message) on the first 5,000 messages, else the comparison would mean nothing.
+
+Targets (issue 10): analyze >= 5x the read loop's messages/s and >= 400,000 messages/s end to end;
+batched metrics <= 1 us per configuration.
 """
 
 import argparse
@@ -27,6 +33,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from types import SimpleNamespace
 
 import numpy as np
 from rclpy.serialization import serialize_message
@@ -34,11 +41,14 @@ from sensor_msgs.msg import JointState
 
 from velkin_core import jacobian, load_robot
 from velkin_core.recording import RecordingAnalyzer
+from velkin_core.singularity import SingularityAnalyzer
 from velkin_msgs_adapters.bag_writer import BagWriter
+from velkin_nodes.commands.analyze import analyse_bag
 
 RATE = 500.0
 T0_NS = 1_700_000_000_000_000_000
 SIGMA = 0.05
+REPEATS = 3
 
 
 def trajectory(k, robot):
@@ -80,6 +90,11 @@ def write_bag(path, count, robot):
                 w.write("/joint_states", bytes(template), ns)
 
 
+def median(runs):
+    """The run with the median wall time of a list of (wall, ...) tuples."""
+    return sorted(runs, key=lambda r: r[0])[len(runs) // 2]
+
+
 def run_velkin(bag):
     """(wall seconds, CPU seconds, JSON result, peak RSS bytes) of `velkin analyze` in a subprocess."""
     cmd = [sys.executable, "-m", "velkin_nodes.cli", "analyze", bag, "--robot", "ur5e", "--json", "--quiet"]
@@ -92,8 +107,55 @@ def run_velkin(bag):
     return wall, cpu, json.loads(out), after.ru_maxrss * 1024
 
 
-def baseline(bag, robot, limit):
-    """rosbags + per-message core calls (module docstring): (wall s, CPU s, messages, results, t, q, qd)."""
+def run_in_process(bag, robot):
+    """(wall seconds, CPU seconds, samples) of the analysis of `velkin analyze` in this process (no start-up)."""
+    args = SimpleNamespace(bag=bag, joint_topic=None, wrench_topic=None, sigma_threshold=SIGMA, limit_margin=0.05, quiet=True)
+    t0, c0 = time.perf_counter(), time.process_time()
+    summary, _ = analyse_bag(args, robot)
+    return time.perf_counter() - t0, time.process_time() - c0, summary.values["samples"]
+
+
+def read_loop(bag, robot):
+    """The plain rosbags read loop: (wall s, CPU s, messages, positions (N, n))."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    names = list(robot.joint_names)
+    t0, c0 = time.perf_counter(), time.process_time()
+    with Reader(bag) as reader:
+        q = np.empty((reader.message_count, len(names)))
+        count, idx = 0, None
+        for conn, _, raw in reader.messages():
+            msg = typestore.deserialize_cdr(raw, conn.msgtype)
+            if idx is None:
+                idx = [msg.name.index(n) for n in names]
+            q[count] = msg.position[idx]
+            count += 1
+    return time.perf_counter() - t0, time.process_time() - c0, count, q[:count]
+
+
+def bench_metrics(robot, N=100_000):
+    """(us per configuration of SingularityAnalyzer.metrics, of jacobian + numpy SVD), medians of 3."""
+    Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (N, robot.n))
+    analyzer = SingularityAnalyzer(robot)
+    analyzer.metrics(Q[:100])
+
+    def svd():
+        return np.linalg.svd(jacobian(robot, Q), compute_uv=False)
+
+    times = {"metrics": [], "svd": []}
+    for _ in range(REPEATS):  # interleaved
+        for key, f in (("metrics", lambda: analyzer.metrics(Q)), ("svd", svd)):
+            t0 = time.perf_counter()
+            f()
+            times[key].append(time.perf_counter() - t0)
+    return float(np.median(times["metrics"])) / N * 1e6, float(np.median(times["svd"])) / N * 1e6
+
+
+def per_message(bag, robot, limit):
+    """The first ``limit`` messages analysed one by one (rosbags + core Jacobian + numpy SVD per message), to check
+    the analysis against: (results, t, q, qd)."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
@@ -105,7 +167,6 @@ def baseline(bag, robot, limit):
     t_first = None
     ts, qs, qds = [], [], []
     count = 0
-    t0, c0 = time.perf_counter(), time.process_time()
     with Reader(bag) as reader:
         for conn, _, raw in reader.messages():
             if count == limit:
@@ -134,7 +195,6 @@ def baseline(bag, robot, limit):
             ts.append(t)
             qs.append(q)
             qds.append(qd)
-    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     if open_start is not None:
         intervals.append([open_start, last_t])
     result = {
@@ -145,11 +205,11 @@ def baseline(bag, robot, limit):
         "near_singular_intervals": intervals,
         "joint_velocity_max": v_max,
     }
-    return seconds, cpu, count, result, np.array(ts), np.array(qs), np.array(qds)
+    return result, np.array(ts), np.array(qs), np.array(qds)
 
 
 def check_agreement(result, robot, t, q, qd):
-    """The baseline's numbers equal RecordingAnalyzer's on the same samples (else the comparison means nothing)."""
+    """The per-message numbers equal RecordingAnalyzer's on the same samples (else the comparison means nothing)."""
     a = RecordingAnalyzer(robot, sigma_threshold=SIGMA)
     a.add(t, q, qd)
     d = a.finish().to_dict()
@@ -162,13 +222,11 @@ def check_agreement(result, robot, t, q, qd):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="50,000 messages, baseline on 5,000 (smoke test)")
-    ap.add_argument("--messages", type=int, help="JointState messages in the bag (default 1,000,000)")
-    ap.add_argument("--baseline", type=int, help="messages the baseline is timed on (default 20,000)")
+    ap.add_argument("--quick", action="store_true", help="50,000 messages, metrics on 20,000 configurations (smoke test)")
+    ap.add_argument("--messages", type=int, help="JointState messages in the bag (default 300,000)")
     ap.add_argument("--keep", metavar="DIR", help="write the bag to DIR and keep it")
     args = ap.parse_args()
-    count = args.messages or (50_000 if args.quick else 1_000_000)
-    limit = min(args.baseline or (5_000 if args.quick else 20_000), count)
+    count = args.messages or (50_000 if args.quick else 300_000)
     robot = load_robot("ur5e")
     tmp = None if args.keep else tempfile.mkdtemp(prefix="velkin-bench-")
     bag = args.keep or os.path.join(tmp, "bench")
@@ -179,23 +237,32 @@ def main():
         print(
             f"bag: {count:,} JointState messages (6 joints, position/velocity/effort), {size / 1e6:.1f} MB, written in {time.perf_counter() - t0:.1f} s"
         )
-        wall, cpu, d, peak = run_velkin(bag)
-        assert d["samples"] == count, d["samples"]
-        base_s, base_cpu, base_n, result, t, q, qd = baseline(bag, robot, limit)
+        result, t, q, qd = per_message(bag, robot, min(5_000, count))
         check_agreement(result, robot, t, q, qd)
-        ours, theirs = count / wall, base_n / base_s
+        runs = {"velkin": [], "in_process": [], "read": []}
+        for _ in range(REPEATS):  # interleaved, so that the load hits all alike
+            runs["velkin"].append(run_velkin(bag))
+            runs["in_process"].append(run_in_process(bag, robot))
+            runs["read"].append(read_loop(bag, robot))
+        wall, cpu, d, peak = median(runs["velkin"])
+        assert d["samples"] == count, d["samples"]
+        in_wall, in_cpu, in_count = median(runs["in_process"])
+        assert in_count == count
+        read_wall, read_cpu, read_count, q_read = median(runs["read"])
+        assert read_count == count and np.array_equal(q_read[: len(q)], q)
         print(
-            f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (wall-clock rates suffer when it exceeds them)"
+            f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (wall-clock rates suffer when it exceeds them); median of {REPEATS}"
         )
-        print(f"{'':32} {'messages':>10} {'wall s':>8} {'CPU s':>8} {'messages/s':>11} {'per CPU s':>10}")
+        print(f"{'':44} {'messages':>10} {'wall s':>8} {'CPU s':>8} {'messages/s':>11} {'per CPU s':>10}")
         for label, k, w, c in (
-            ("velkin analyze (end to end)", count, wall, cpu),
-            ("baseline rosbags + per message", base_n, base_s, base_cpu),
+            ("velkin analyze (end to end, subprocess)", count, wall, cpu),
+            ("velkin analysis in process (no start-up)", count, in_wall, in_cpu),
+            ("rosbags read loop (no kinematics)", count, read_wall, read_cpu),
         ):
-            print(f"{label:32} {k:>10,} {w:>8.2f} {c:>8.2f} {k / w:>11,.0f} {k / c:>10,.0f}")
+            print(f"{label:44} {k:>10,} {w:>8.2f} {c:>8.2f} {k / w:>11,.0f} {k / c:>10,.0f}")
         print(
-            f"speed-up {ours / theirs:.1f}x wall, {count / cpu / (base_n / base_cpu):.1f}x CPU (target >= 3x); "
-            f"{ours / 100_000:.2f}x the 100,000 messages/s target"
+            f"analyze vs the read loop: {read_wall / wall:.1f}x end to end, {read_wall / in_wall:.1f}x in process (target >= 5x); "
+            f"{count / wall:,.0f} messages/s end to end (target >= 400,000)"
         )
         print(
             f"peak RSS of velkin analyze: {peak / 2**20:.0f} MiB for a {size / 2**20:.0f} MiB bag ({count * 6 * 3 * 8 / 2**20:.0f} MiB of doubles)"
@@ -206,6 +273,12 @@ def main():
     finally:
         if tmp:
             shutil.rmtree(tmp, ignore_errors=True)
+    N = 20_000 if args.quick else 100_000
+    ours, svd = bench_metrics(robot, N)
+    print(
+        f"batched singularity metrics, UR5e, N = {N:,}: {ours:.2f} us/config; jacobian + numpy SVD {svd:.2f} us/config "
+        f"({svd / ours:.1f}x; target <= 1 us/config)"
+    )
 
 
 if __name__ == "__main__":

@@ -6,9 +6,10 @@ and tip wrenches (NaN where a sample lacks them). Per sample, with the batched c
 
 - q̇ from the messages, else differentiated, and q̈ = d q̇ / dt: second-order central differences on
   the non-uniform grid, first order at the ends (numpy.gradient; Fornberg 1988);
-- tool pose and base-frame Jacobian J (kinematics.jacobian); manipulability, σmin, condition number
-  and singularity class (singularity.SingularityAnalyzer); tool twist J q̇; torques τ = Jᵀ F for a tip wrench F
-  (statics convention: the wrench the tool exerts, at the tool origin; Craig eq. 5.93);
+- tool pose and base-frame Jacobian J, manipulability, σmin, condition number and singularity class
+  (singularity.SingularityAnalyzer.metrics_and_jacobians, compiled); tool twist J q̇; torques τ = Jᵀ F for a
+  tip wrench F (statics convention: the wrench the tool exerts, at the tool origin; Craig eq. 5.93), both in
+  the compiled ``tool_motion_into``;
 - distance to the position limits, min(q - lower, upper - q).
 
 Events (runs of consecutive samples, [t_start, t_end]):
@@ -27,13 +28,14 @@ known (q̈ and its spike test need q_{i-3} .. q_{i+3}), and every accumulator de
 finalised samples in order (``recording_streams``).
 """
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from .checks import positive
 from .errors import VelkinError
-from .kinematics import jacobian
+from .jit import kernel
 from .recording_streams import Envelope, GapFinder, Peak, Runs
 from .singularity import SingularityAnalyzer
 
@@ -60,6 +62,43 @@ def _off_line(t, x):
         r[1:-1] = x[1:-1] - (x[:-2] + (x[2:] - x[:-2]) * w)
         dt[1:-1] = 0.5 * (t[2:] - t[:-2])
     return r, dt
+
+
+@kernel
+def tool_motion_into(J, T, qd, F, tool_axes, speed, angular_speed, tau):
+    """Per sample k, from the base-frame Jacobian J[k] (6, n) at the tool origin and the tool pose T[k] (3, 4):
+    the tool twist J q̇ = [v; w] (base axes), speed[k] = |v|, angular_speed[k] = |w|; and the joint torques
+    tau[k] = J^T F (Craig eq. 5.93) for the tip wrench F[k] = [f; m] (at the tool origin; NaN rows give NaN),
+    first turned to base axes, [R f; R m], when ``tool_axes``."""
+    n = J.shape[2]
+    for k in range(J.shape[0]):
+        Jk = J[k]
+        v0 = v1 = v2 = w0 = w1 = w2 = 0.0
+        for j in range(n):
+            x = qd[k, j]
+            v0 += Jk[0, j] * x
+            v1 += Jk[1, j] * x
+            v2 += Jk[2, j] * x
+            w0 += Jk[3, j] * x
+            w1 += Jk[4, j] * x
+            w2 += Jk[5, j] * x
+        speed[k] = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        angular_speed[k] = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        f0, f1, f2, m0, m1, m2 = F[k, 0], F[k, 1], F[k, 2], F[k, 3], F[k, 4], F[k, 5]
+        if tool_axes:
+            R = T[k]
+            f0, f1, f2 = (
+                R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2,
+                R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2,
+                R[2, 0] * f0 + R[2, 1] * f1 + R[2, 2] * f2,
+            )
+            m0, m1, m2 = (
+                R[0, 0] * m0 + R[0, 1] * m1 + R[0, 2] * m2,
+                R[1, 0] * m0 + R[1, 1] * m1 + R[1, 2] * m2,
+                R[2, 0] * m0 + R[2, 1] * m1 + R[2, 2] * m2,
+            )
+        for j in range(n):
+            tau[k, j] = Jk[0, j] * f0 + Jk[1, j] * f1 + Jk[2, j] * f2 + Jk[3, j] * m0 + Jk[4, j] * m1 + Jk[5, j] * m2
 
 
 def hold_previous(t, t_src, values):
@@ -226,7 +265,8 @@ class RecordingAnalyzer:
         advancing = t > before
         self._dropped["non_increasing_stamp"] += int((finite & ~advancing).sum())
         keep = finite & advancing
-        cols = {k: v[keep] for k, v in cols.items()}
+        if not keep.all():
+            cols = {k: v[keep] for k, v in cols.items()}
         W = cols if self._pending is None else {k: np.concatenate([self._pending[k], cols[k]]) for k in cols}
         end = W["t"].size - _LAG
         if end > self._ctx:
@@ -255,23 +295,18 @@ class RecordingAnalyzer:
         s = slice(a, b)
         t, q, qd, qdd = tW[s], W["q"][s], qd_all[s], qdd_all[s]
         self._measured += int(measured[s].all(axis=1).sum())
-        J, T = jacobian(robot, q, with_pose=True)
-        p = T[:, :3, 3]
-        batch = self._analyzer.metrics(q)
+        batch, J, T = self._analyzer.metrics_and_jacobians(q)
+        p = np.ascontiguousarray(T[:, :, 3])
         m = batch.metrics
         near = m.sigma_min < self.sigma_threshold
         labels = batch.labels() if near.any() else None
         self._singular.add(t, near, m.sigma_min, labels)
         for c, mask in batch.classes.items():
             self._class_samples[c] += int(mask.sum())
-        twist = np.einsum("kij,kj->ki", J, qd)
-        F = W["wrench"][s]
-        has_wrench = int(np.isfinite(F).all(axis=1).sum())
-        self._wrench_samples += has_wrench
-        if has_wrench and self.wrench_frame == "tool":
-            R = T[:, :3, :3]
-            F = np.concatenate([np.einsum("kij,kj->ki", R, F[:, :3]), np.einsum("kij,kj->ki", R, F[:, 3:])], axis=1)
-        tau = np.einsum("kij,ki->kj", J, F) if has_wrench else np.full_like(q, np.nan)
+        F = np.ascontiguousarray(W["wrench"][s])
+        self._wrench_samples += int(np.isfinite(F).all(axis=1).sum())
+        speed, angular_speed, tau = np.empty(len(t)), np.empty(len(t)), np.empty_like(q)
+        tool_motion_into(J, T, np.ascontiguousarray(qd), F, self.wrench_frame == "tool", speed, angular_speed, tau)
         effort = W["effort"][s]
         self._effort_samples += int(np.isfinite(effort).all(axis=1).sum())
         d_low, d_up = q - robot.lower, robot.upper - q
@@ -287,8 +322,8 @@ class RecordingAnalyzer:
             ("acceleration", np.abs(qdd)),
             ("effort", np.abs(effort)),
             ("wrench_torque", np.abs(tau)),
-            ("tool_speed", np.linalg.norm(twist[:, :3], axis=1)[:, None]),
-            ("tool_angular_speed", np.linalg.norm(twist[:, 3:], axis=1)[:, None]),
+            ("tool_speed", speed[:, None]),
+            ("tool_angular_speed", angular_speed[:, None]),
             ("tool_min", p),
             ("tool_max", p),
         ):

@@ -14,9 +14,12 @@ seen so far in order:
   ``keep`` longest intervals.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from .jit import kernel
 
 
 @dataclass(frozen=True)
@@ -213,6 +216,20 @@ class GapFinder:
         return Gaps(median, threshold, intervals, bool(big.all() and total > self.keep))
 
 
+@kernel
+def running_extreme(t, V, sign, value, when):
+    """Peak's update: for each column c of V (N, k), the first row i where sign V[i, c] is smallest, NaN ignored;
+    it replaces value[c], when[c] (the time t[i]) unless sign value[c] <= sign V[i, c] already."""
+    for c in range(V.shape[1]):
+        best, row = np.inf, -1
+        for i in range(V.shape[0]):
+            x = sign * V[i, c]
+            if x < best or (row < 0 and x == best):  # NaN never compares true
+                best, row = x, i
+        if row >= 0 and not sign * value[c] <= best:
+            value[c], when[c] = V[row, c], t[row]
+
+
 class Peak:
     """Running extreme (``mode`` 'min' or 'max') of k columns and the time of its first occurrence; NaN is ignored."""
 
@@ -223,13 +240,4 @@ class Peak:
 
     def add(self, t, V):
         """Feed times t (N,) and values V (N, k)."""
-        if t.size == 0:
-            return
-        valid = ~np.isnan(V)
-        S = np.where(valid, self._sign * V, np.inf)
-        i = np.argmin(S, axis=0)
-        cols = np.arange(S.shape[1])
-        best = S[i, cols]
-        better = valid[i, cols] & ~(self._sign * self.value <= best)
-        self.value[better] = V[i, cols][better]
-        self.t[better] = t[i][better]
+        running_extreme(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(V, dtype=float), self._sign, self.value, self.t)

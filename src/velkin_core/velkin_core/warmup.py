@@ -26,6 +26,15 @@ def warm_up(robot=None):
         jacobian(robot, Q, frame)
     KinematicsWorkspace(robot).pose(q)
     fk(robot, q), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
+    # singularity metrics (one configuration and batches) and the recording analysis
+    from .recording import RecordingAnalyzer
+    from .singularity import SingularityAnalyzer, symmetric_eigenvalues_3
+
+    SingularityAnalyzer(robot).analyze(q + 0.1)
+    symmetric_eigenvalues_3(np.eye(3))
+    recording = RecordingAnalyzer(robot)
+    recording.add(np.arange(8.0), np.tile(q + 0.1, (8, 1)), wrench=np.zeros((8, 6)))
+    recording.finish()
     return time.perf_counter() - start
 
 
