@@ -37,13 +37,12 @@ leave only to one side along the lost direction (a fold: stretched, folded, or a
 inner cylinder); ``"interior"`` when it can move both ways or the second-order term vanishes (aligned
 axes). The test runs at the nearest singular configuration (``SingularityAnalyzer.nearest_singular``).
 
-Batches (``SingularityAnalyzer.metrics``) run in compiled code (``batch_metrics``), one configuration
-at a time, allocation-free: the singular values come from the eigenvalues of the Gram matrices J J^T
-(Jacobi rotations over blocks of configurations for the task, the closed form on the 3x3 blocks of
-J_v, J_w): values below ~1e-7 s1
-are not resolved, far below any useful threshold. Chunks of the batch run on a small thread pool (the
-kernels release the GIL). One configuration (``analyze``) uses numpy's SVD, which also gives the
-singular vectors.
+Batches (``SingularityAnalyzer.metrics``) run in compiled code (``batch_metrics``), allocation-free:
+the singular values come from the eigenvalues of the Gram matrices J J^T (Jacobi rotations over
+blocks of 64 configurations for the task, the closed form on the 3x3 blocks of J_v, J_w): values
+below ~1e-7 s1 are not resolved, far below any useful threshold (above 1e-3 s1 they equal the SVD's
+to 1e-12). Chunks of the batch run on a small thread pool (the kernels release the GIL). One
+configuration (``analyze``) uses numpy's SVD, which also gives the singular vectors.
 """
 
 import math
@@ -72,7 +71,7 @@ GRAM_RANK_RTOL = 1e-7  # rank tolerance relative to s1 for Gram-matrix singular 
 _POOL = ThreadPoolExecutor(max(1, min(os.cpu_count() or 1, 8)), thread_name_prefix="velkin-singularity")
 
 
-# --- compiled kernels: one configuration at a time, batches loop inside compiled code ----------------------
+# --- compiled kernels: one configuration at a time; batches loop inside compiled code ---------------------
 
 
 @kernel
@@ -507,6 +506,8 @@ def _metrics(s, table):
 def metrics_from_singular_values(s, r, tol):
     """Metrics of a Jacobian (block) with singular values s, generic rank r and rank tolerance tol."""
     return _metrics(s, _metric_table(s, r, tol))
+
+
 @dataclass(frozen=True, eq=False)
 class Ellipsoid:
     """Principal axes (3, 3), one unit vector per column, and semi-axis lengths (3,), in the Jacobian's axes."""
