@@ -253,3 +253,16 @@ def test_bad_shapes_and_empty_recordings_raise():
         a.add(np.arange(3.0), np.zeros((3, 6)), qdot=np.zeros((3, 7)))
     with pytest.raises(VelkinError, match="no sample"):
         RecordingAnalyzer(UR5E).finish()
+
+
+@pytest.mark.parametrize("grid", ["uniform", "jittered"])
+def test_compiled_derivatives_equal_numpy_gradient_bit_for_bit(grid):
+    """recording's compiled q̇, q̈ are numpy.gradient's (edge_order 1) to the last bit, on uniform and uneven grids."""
+    from velkin_core.recording import _gradient
+
+    rng = np.random.default_rng(5)
+    t = np.arange(200) * 0.25 if grid == "uniform" else np.cumsum(rng.uniform(0.001, 0.003, 200))
+    x = rng.normal(size=(200, 6))
+    np.testing.assert_array_equal(_gradient(t, x), np.gradient(x, t, axis=0))
+    np.testing.assert_array_equal(_gradient(t[:2], x[:2]), np.gradient(x[:2], t[:2], axis=0))
+    np.testing.assert_array_equal(_gradient(t[:1], x[:1]), np.zeros((1, 6)))

@@ -46,21 +46,69 @@ GAP_FACTOR = 3.0
 _LAG = 3  # samples held back (and kept as context) around each finalised block
 
 
+@kernel
+def gradient_into(t, x, out):
+    """out = dx/dt along axis 0 on the grid t (N,), as numpy.gradient(x, t, axis=0) computes it (zeros for N < 2).
+
+    Interior, second order on the non-uniform grid (Fornberg 1988), h1 = t_i - t_(i-1), h2 = t_(i+1) - t_i:
+    a x_(i-1) + b x_i + c x_(i+1) with a = -h2 / (h1 (h1 + h2)), b = (h2 - h1) / (h1 h2), c = h1 / (h2 (h1 + h2));
+    (x_(i+1) - x_(i-1)) / (2 h) when every step equals h. Ends: first-order one-sided differences.
+    """
+    N, k = x.shape
+    if N < 2:
+        out[:] = 0.0
+        return
+    h = t[1] - t[0]
+    uniform = True
+    for i in range(1, N - 1):
+        if t[i + 1] - t[i] != h:
+            uniform = False
+            break
+    last = t[N - 1] - t[N - 2]
+    for j in range(k):
+        out[0, j] = (x[1, j] - x[0, j]) / h
+        out[N - 1, j] = (x[N - 1, j] - x[N - 2, j]) / last
+    for i in range(1, N - 1):
+        if uniform:
+            for j in range(k):
+                out[i, j] = (x[i + 1, j] - x[i - 1, j]) / (2.0 * h)
+        else:
+            h1, h2 = t[i] - t[i - 1], t[i + 1] - t[i]
+            a, b, c = -h2 / (h1 * (h1 + h2)), (h2 - h1) / (h1 * h2), h1 / (h2 * (h1 + h2))
+            for j in range(k):
+                out[i, j] = a * x[i - 1, j] + b * x[i, j] + c * x[i + 1, j]
+
+
+@kernel
+def off_line_into(t, x, r, dt):
+    """r = x_i - x̂_i (module docstring) for interior samples, 0 at both ends; dt_i = (t_(i+1) - t_(i-1)) / 2
+    (inf at the ends)."""
+    N, k = x.shape
+    for i in range(N):
+        if i == 0 or i == N - 1:
+            dt[i] = np.inf
+            for j in range(k):
+                r[i, j] = 0.0
+            continue
+        w = (t[i] - t[i - 1]) / (t[i + 1] - t[i - 1])
+        dt[i] = 0.5 * (t[i + 1] - t[i - 1])
+        for j in range(k):
+            r[i, j] = x[i, j] - (x[i - 1, j] + (x[i + 1, j] - x[i - 1, j]) * w)
+
+
 def _gradient(t, x):
-    """dx/dt along axis 0 (numpy.gradient on the grid t); zeros for a single sample."""
-    if t.size < 2:
-        return np.zeros_like(x)
-    return np.gradient(x, t, axis=0)
+    """gradient_into into a new array."""
+    x = np.ascontiguousarray(x, dtype=float)
+    out = np.empty_like(x)
+    gradient_into(np.ascontiguousarray(t, dtype=float), x, out)
+    return out
 
 
 def _off_line(t, x):
-    """x_i - x̂_i (module docstring) for interior samples, 0 at both ends; and Δt_i (inf at the ends)."""
-    r = np.zeros_like(x)
-    dt = np.full(t.shape, np.inf)
-    if t.size >= 3:
-        w = ((t[1:-1] - t[:-2]) / (t[2:] - t[:-2]))[:, None]
-        r[1:-1] = x[1:-1] - (x[:-2] + (x[2:] - x[:-2]) * w)
-        dt[1:-1] = 0.5 * (t[2:] - t[:-2])
+    """off_line_into into new arrays: (r, dt)."""
+    x = np.ascontiguousarray(x, dtype=float)
+    r, dt = np.empty_like(x), np.empty(t.shape)
+    off_line_into(np.ascontiguousarray(t, dtype=float), x, r, dt)
     return r, dt
 
 
