@@ -14,7 +14,6 @@ seen so far in order:
   ``keep`` longest intervals.
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
