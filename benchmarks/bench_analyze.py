@@ -136,7 +136,8 @@ def read_loop(bag, robot):
 
 
 def bench_metrics(robot, N=100_000):
-    """(us per configuration of SingularityAnalyzer.metrics, of jacobian + numpy SVD), medians of 3."""
+    """Per configuration, medians of 3 interleaved runs: {'metrics', 'svd'} -> (wall us, CPU us) of
+    SingularityAnalyzer.metrics (its thread pool uses every core) and of jacobian + numpy SVD (one thread)."""
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (N, robot.n))
     analyzer = SingularityAnalyzer(robot)
     analyzer.metrics(Q[:100])
@@ -144,13 +145,13 @@ def bench_metrics(robot, N=100_000):
     def svd():
         return np.linalg.svd(jacobian(robot, Q), compute_uv=False)
 
-    times = {"metrics": [], "svd": []}
-    for _ in range(REPEATS):  # interleaved
+    runs = {"metrics": [], "svd": []}
+    for _ in range(REPEATS):
         for key, f in (("metrics", lambda: analyzer.metrics(Q)), ("svd", svd)):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             f()
-            times[key].append(time.perf_counter() - t0)
-    return float(np.median(times["metrics"])) / N * 1e6, float(np.median(times["svd"])) / N * 1e6
+            runs[key].append((time.perf_counter() - t0, time.process_time() - c0))
+    return {key: tuple(x / N * 1e6 for x in median(r)) for key, r in runs.items()}
 
 
 def per_message(bag, robot, limit):
@@ -261,7 +262,8 @@ def main():
         ):
             print(f"{label:44} {k:>10,} {w:>8.2f} {c:>8.2f} {k / w:>11,.0f} {k / c:>10,.0f}")
         print(
-            f"analyze vs the read loop: {read_wall / wall:.1f}x end to end, {read_wall / in_wall:.1f}x in process (target >= 5x); "
+            f"analyze vs the read loop: {read_wall / wall:.1f}x end to end ({read_cpu / cpu:.1f}x per CPU s), "
+            f"{read_wall / in_wall:.1f}x in process ({read_cpu / in_cpu:.1f}x per CPU s) (target >= 5x); "
             f"{count / wall:,.0f} messages/s end to end (target >= 400,000)"
         )
         print(
@@ -274,10 +276,12 @@ def main():
         if tmp:
             shutil.rmtree(tmp, ignore_errors=True)
     N = 20_000 if args.quick else 100_000
-    ours, svd = bench_metrics(robot, N)
+    m = bench_metrics(robot, N)
+    (ours, ours_cpu), (svd, svd_cpu) = m["metrics"], m["svd"]
     print(
-        f"batched singularity metrics, UR5e, N = {N:,}: {ours:.2f} us/config; jacobian + numpy SVD {svd:.2f} us/config "
-        f"({svd / ours:.1f}x; target <= 1 us/config)"
+        f"batched singularity metrics, UR5e, N = {N:,}: {ours:.2f} us/config wall ({ours_cpu:.2f} us CPU); "
+        f"jacobian + numpy SVD {svd:.2f} us/config ({svd_cpu:.2f} us CPU): {svd / ours:.1f}x wall, "
+        f"{svd_cpu / ours_cpu:.1f}x CPU (target <= 1 us/config); load average {os.getloadavg()[0]:.2f}"
     )
 
 
