@@ -38,9 +38,9 @@ inner cylinder); ``"interior"`` when it can move both ways or the second-order t
 axes). The test runs at the nearest singular configuration (``SingularityAnalyzer.nearest_singular``).
 
 Batches (``SingularityAnalyzer.metrics``) run in compiled code (``batch_metrics``), allocation-free:
-the singular values come from the eigenvalues of the Gram matrices J J^T (Jacobi rotations over
-blocks of 64 configurations for the task, the closed form on the 3x3 blocks of J_v, J_w): values
-below ~1e-7 s1 are not resolved, far below any useful threshold (above 1e-3 s1 they equal the SVD's
+the singular values come from the eigenvalues of the Gram matrices J J^T (of the task rows and of
+the 3x3 blocks of J_v, J_w; Jacobi rotations over blocks of 64 configurations): values below
+~1e-7 s1 are not resolved, far below any useful threshold (above 1e-3 s1 they equal the SVD's
 to 1e-12). Chunks of the batch run on a small thread pool (the kernels release the GIL). One
 configuration (``analyze``) uses numpy's SVD, which also gives the singular vectors.
 """
@@ -183,60 +183,6 @@ def classes_into(measures, applies, singular, threshold, out):
 
 
 @kernel
-def eigenvalues_3_into(G, r0, out):
-    """Eigenvalues (descending) of the symmetric 3x3 block G[r0:r0+3, r0:r0+3] into out[0:3]; absolute accuracy
-    ~ eps |A|.
-
-    The largest in closed form (Smith 1961, CACM 4(4)): q = tr(A) / 3, p = sqrt(tr((A - qI)^2) / 6),
-    lambda_1 = q + 2 p cos(acos(det((A - qI) / p) / 2) / 3). The other two from the 2x2 matrix A takes on the
-    plane orthogonal to lambda_1's eigenvector v (deflation), m +- sqrt(((a - d) / 2)^2 + b^2): the closed form
-    alone loses half the digits of a repeated eigenvalue. v is the largest cross product of two rows of
-    A - lambda_1 I (any axis when A = lambda_1 I).
-    """
-    a00, a11, a22 = G[r0, r0], G[r0 + 1, r0 + 1], G[r0 + 2, r0 + 2]
-    a01, a02, a12 = G[r0, r0 + 1], G[r0, r0 + 2], G[r0 + 1, r0 + 2]
-    q = (a00 + a11 + a22) / 3.0
-    d0, d1, d2 = a00 - q, a11 - q, a22 - q
-    p = math.sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
-    det = d0 * (d1 * d2 - a12 * a12) - a01 * (a01 * d2 - a12 * a02) + a02 * (a01 * a12 - d1 * a02)
-    r = det / (2.0 * p**3) if p > 0 else 1.0
-    first = q + 2.0 * p * math.cos(math.acos(min(max(r, -1.0), 1.0)) / 3.0)
-    b00, b11, b22 = a00 - first, a11 - first, a22 - first  # rows of A - lambda_1 I: (b00 a01 a02), (a01 b11 a12), ...
-    best, v0, v1, v2 = -1.0, 1.0, 0.0, 0.0
-    for x0, x1, x2, y0, y1, y2 in (
-        (b00, a01, a02, a01, b11, a12),
-        (b00, a01, a02, a02, a12, b22),
-        (a01, b11, a12, a02, a12, b22),
-    ):
-        c0, c1, c2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
-        norm = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-        if norm > best:
-            best, v0, v1, v2 = norm, c0, c1, c2
-    if best > 0:
-        v0, v1, v2 = v0 / best, v1 / best, v2 / best
-    else:
-        v0, v1, v2 = 1.0, 0.0, 0.0
-    if abs(v0) < 0.9:  # e2 = x or y cross v, normalised; e3 = v x e2
-        e0, e1, e2 = 0.0, -v2, v1
-    else:
-        e0, e1, e2 = v2, 0.0, -v0
-    norm = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-    e0, e1, e2 = e0 / norm, e1 / norm, e2 / norm
-    f0, f1, f2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0
-    Ae0 = (b00 * e0 + a01 * e1 + a02 * e2) + first * e0
-    Ae1 = (a01 * e0 + b11 * e1 + a12 * e2) + first * e1
-    Ae2 = (a02 * e0 + a12 * e1 + b22 * e2) + first * e2
-    Af0 = (b00 * f0 + a01 * f1 + a02 * f2) + first * f0
-    Af1 = (a01 * f0 + b11 * f1 + a12 * f2) + first * f1
-    Af2 = (a02 * f0 + a12 * f1 + b22 * f2) + first * f2
-    c22 = e0 * Ae0 + e1 * Ae1 + e2 * Ae2
-    c33 = f0 * Af0 + f1 * Af1 + f2 * Af2
-    c23 = e0 * Af0 + e1 * Af1 + e2 * Af2
-    mean, half = 0.5 * (c22 + c33), math.hypot(0.5 * (c22 - c33), c23)
-    out[0], out[1], out[2] = first, min(mean + half, first), mean - half
-
-
-@kernel
 def jacobi_eigenvalues_block(A, k, rotation):
     """Diagonalise a block of symmetric matrices A (k, k, B), upper triangles, one matrix per last index, by cyclic
     Jacobi rotations (Golub & Van Loan, Matrix Computations, 4th ed., alg. 8.5.3): the eigenvalues are left on the
@@ -291,18 +237,22 @@ def jacobi_eigenvalues_block(A, k, rotation):
 
 
 @kernel
-def descending_roots_into(A, k, c, s):
-    """s[:k] = sqrt(max(lambda, 0)) of the diagonal lambda of A[:k, :k, c], descending: singular values from the
-    eigenvalues of a Gram matrix."""
-    for i in range(k):  # insertion sort, descending
+def descending_diagonal_into(A, k, c, out):
+    """out[:k] = the diagonal of A[:k, :k, c], descending (insertion sort)."""
+    for i in range(k):
         x = A[i, i, c]
         j = i
-        while j > 0 and s[j - 1] < x:
-            s[j] = s[j - 1]
+        while j > 0 and out[j - 1] < x:
+            out[j] = out[j - 1]
             j -= 1
-        s[j] = x
+        out[j] = x
+
+
+@kernel
+def _roots_into(x, k):
+    """x[:k] <- sqrt(max(x, 0)): singular values from the eigenvalues of a Gram matrix."""
     for i in range(k):
-        s[i] = math.sqrt(max(s[i], 0.0))
+        x[i] = math.sqrt(max(x[i], 0.0))
 
 
 @kernel
@@ -366,16 +316,17 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
     """Singularity metrics of a batch Q (N, n) (SingularityAnalyzer.metrics), in blocks of _BLOCK configurations.
 
     Per configuration i: base-frame Jacobian J[i] (6, n) and tool pose T[i] (3, 4) (chain.jacobian_batch's
-    arithmetic); G = J J^T; the singular values of J_v, J_w, Sv[i], Sw[i], from the closed-form eigenvalues of G's
-    diagonal 3x3 blocks; the task singular values S[i] from the eigenvalues of its Gram matrix (task_gram_into,
-    jacobi_eigenvalues_block over the block); M[i] (3, 5) their metrics_into (task, linear, angular; generic ranks
-    ``ranks``, rank tolerance GRAM_RANK_RTOL s_1); singular[i]: the task's s_r <= thresholds[0]; measures[i] (3,),
-    classes[i] (3,) as class_measures_into, classes_into (threshold thresholds[1]).
+    arithmetic); G = J J^T; the task singular values S[i] from the eigenvalues of its Gram matrix (task_gram_into)
+    and those of J_v, J_w, Sv[i], Sw[i], from the eigenvalues of G's diagonal 3x3 blocks, all by
+    jacobi_eigenvalues_block over the block of configurations; M[i] (3, 5) their metrics_into (task, linear,
+    angular; generic ranks ``ranks``, rank tolerance GRAM_RANK_RTOL s_1); singular[i]: the task's s_r <=
+    thresholds[0]; measures[i] (3,), classes[i] (3,) as class_measures_into, classes_into (thresholds[1]).
     """
     n, N, k, kb = chain.shape[0], Q.shape[0], S.shape[1], Sv.shape[1]
-    poses, G, e = np.empty((n, 3, 4)), np.empty((6, 6)), np.empty(6)
+    poses, G, e = np.empty((n, 3, 4)), np.empty((6, 6)), np.empty(3)
     z, o, scratch, p = np.empty((n, 3)), np.empty((n, 3)), np.empty((5, 3)), np.empty(3)
     A, rotation = np.empty((k, k, _BLOCK)), np.empty((2, _BLOCK))
+    B, rotation_b = np.empty((3, 3, 2 * _BLOCK)), np.empty((2, 2 * _BLOCK))  # J_v J_v^T, then J_w J_w^T
     any_class = applies[0] or applies[1] or applies[2]
     for start in range(0, N, _BLOCK):
         size = min(_BLOCK, N - start)
@@ -384,6 +335,9 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
                 for a in range(k):
                     for b in range(a, k):
                         A[a, b, c] = 1.0 if a == b else 0.0
+                for a in range(3):
+                    for b in range(a, 3):
+                        B[a, b, c] = B[a, b, _BLOCK + c] = 1.0 if a == b else 0.0
                 continue
             i = start + c
             Ji = J[i]
@@ -392,16 +346,21 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
             jacobian_columns_into(chain, poses, link, T[i], BASE, Ji)
             gram_into(Ji, G)
             task_gram_into(Ji, rows, G, A, c)
-            eigenvalues_3_into(G, 0, e)
-            eigenvalues_3_into(G, 3, e[3:])
-            for a in range(kb):
-                Sv[i, a], Sw[i, a] = math.sqrt(max(e[a], 0.0)), math.sqrt(max(e[3 + a], 0.0))
-            metrics_into(Sv[i], ranks[1], GRAM_RANK_RTOL * Sv[i, 0], M[i, 1])
-            metrics_into(Sw[i], ranks[2], GRAM_RANK_RTOL * Sw[i, 0], M[i, 2])
+            for a in range(3):
+                for b in range(a, 3):
+                    B[a, b, c], B[a, b, _BLOCK + c] = G[a, b], G[3 + a, 3 + b]
         jacobi_eigenvalues_block(A, k, rotation)
+        jacobi_eigenvalues_block(B, 3, rotation_b)
         for c in range(size):
             i = start + c
-            descending_roots_into(A, k, c, S[i])
+            descending_diagonal_into(A, k, c, S[i])
+            _roots_into(S[i], k)
+            for X, lane, row in ((Sv, c, 1), (Sw, _BLOCK + c, 2)):
+                descending_diagonal_into(B, 3, lane, e)
+                _roots_into(e, kb)
+                for a in range(kb):
+                    X[i, a] = e[a]
+                metrics_into(X[i], ranks[row], GRAM_RANK_RTOL * X[i, 0], M[i, row])
             metrics_into(S[i], ranks[0], GRAM_RANK_RTOL * S[i, 0], M[i, 0])
             singular[i] = S[i, ranks[0] - 1] <= thresholds[0]
             if any_class:
@@ -411,10 +370,20 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
 
 
 @kernel
-def eigenvalues_3_rows(A, out):
-    """eigenvalues_3_into for each of A (N, 3, 3): out (N, 3)."""
-    for i in range(A.shape[0]):
-        eigenvalues_3_into(A[i], 0, out[i])
+def symmetric_eigenvalues_block(A, out):
+    """Eigenvalues (descending) of symmetric 3x3 matrices A (N, 3, 3) into out (N, 3), by jacobi_eigenvalues_block
+    over blocks of _BLOCK matrices."""
+    B, rotation = np.empty((3, 3, _BLOCK)), np.empty((2, _BLOCK))
+    N = A.shape[0]
+    for start in range(0, N, _BLOCK):
+        size = min(_BLOCK, N - start)
+        for c in range(_BLOCK):
+            for a in range(3):
+                for b in range(a, 3):
+                    B[a, b, c] = A[start + c, a, b] if c < size else (1.0 if a == b else 0.0)
+        jacobi_eigenvalues_block(B, 3, rotation)
+        for c in range(size):
+            descending_diagonal_into(B, 3, c, out[start + c])
 
 
 @kernel
@@ -479,10 +448,11 @@ def manipulability_gradient(J, dJ, r):
 
 
 def symmetric_eigenvalues_3(A):
-    """Eigenvalues (descending) of symmetric 3x3 matrices (..., 3, 3), absolute accuracy ~ eps |A| (eigenvalues_3_into)."""
+    """Eigenvalues (descending) of symmetric 3x3 matrices (..., 3, 3), absolute accuracy ~ eps |A| (Jacobi rotations,
+    symmetric_eigenvalues_block)."""
     A = np.asarray(A, dtype=float)
     out = np.empty(A.shape[:-2] + (3,))
-    eigenvalues_3_rows(np.ascontiguousarray(A.reshape(-1, 3, 3)), out.reshape(-1, 3))
+    symmetric_eigenvalues_block(np.ascontiguousarray(A.reshape(-1, 3, 3)), out.reshape(-1, 3))
     return out
 
 
