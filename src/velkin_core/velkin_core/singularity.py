@@ -411,6 +411,10 @@ def _metric_table(s, r, tol):
     k = s.shape[-1]
     if not 1 <= r <= k:
         raise VelkinError(f"r: expected a generic rank in [1, {k}] for {k} singular values, got {r!r}")
+    if s.ndim == 1:  # one configuration: the kernel itself, no batch bookkeeping
+        out = np.empty(5)
+        metrics_into(np.ascontiguousarray(s), int(r), float(tol), out)
+        return out
     S = np.ascontiguousarray(s.reshape(-1, k))
     t = np.ascontiguousarray(np.broadcast_to(np.asarray(tol, dtype=float), s.shape[:-1]).reshape(-1))
     out = np.empty((S.shape[0], 5))
