@@ -496,11 +496,15 @@ def manipulability_ellipsoid(Jb):
     return Ellipsoid(U, np.concatenate([s, np.zeros(3 - s.size)]))
 
 
-def force_ellipsoid(Jb):
-    """{f : |Jb^T f| = 1}: the ellipsoid of (Jb Jb^T)^-1, same axes, semi-axes 1 / s_i (inf where s_i = 0)."""
-    E = manipulability_ellipsoid(Jb)
+def _force_ellipsoid_of(E):
+    """The force ellipsoid of a block from its manipulability ellipsoid E: same axes, semi-axes 1 / s_i."""
     with np.errstate(divide="ignore"):
         return Ellipsoid(E.axes, 1.0 / E.semi_axes)
+
+
+def force_ellipsoid(Jb):
+    """{f : |Jb^T f| = 1}: the ellipsoid of (Jb Jb^T)^-1, same axes, semi-axes 1 / s_i (inf where s_i = 0)."""
+    return _force_ellipsoid_of(manipulability_ellipsoid(Jb))
 
 
 def task_rows(task):
@@ -744,15 +748,11 @@ class SingularityAnalyzer:
         U, s, Vt = np.linalg.svd(A)
         metrics = metrics_from_singular_values(s, st.rank, rank_tolerance(s, A.shape))
         Jv, Jw = J[:3], J[3:]
-        sv, sw = np.linalg.svd(Jv, compute_uv=False), np.linalg.svd(Jw, compute_uv=False)
+        Ev, Ew = manipulability_ellipsoid(Jv), manipulability_ellipsoid(Jw)  # one SVD per block
+        sv, sw = Ev.semi_axes[: min(3, self.robot.n)].copy(), Ew.semi_axes[: min(3, self.robot.n)].copy()
         linear = metrics_from_singular_values(sv, st.rank_linear, rank_tolerance(sv, Jv.shape))
         angular = metrics_from_singular_values(sw, st.rank_angular, rank_tolerance(sw, Jw.shape))
-        ellipsoids = {
-            "linear": manipulability_ellipsoid(Jv),
-            "angular": manipulability_ellipsoid(Jw),
-            "force": force_ellipsoid(Jv),
-            "moment": force_ellipsoid(Jw),
-        }
+        ellipsoids = {"linear": Ev, "angular": Ew, "force": _force_ellipsoid_of(Ev), "moment": _force_ellipsoid_of(Ew)}
         small = s <= self.sigma_threshold
         lost = np.zeros((6, int(np.count_nonzero(small[: st.rank]))))
         lost[self._rows] = U[:, : st.rank][:, small[: st.rank]]
