@@ -13,21 +13,28 @@ import numpy as np
 
 def warm_up(robot=None):
     """Run each hot path once on ``robot`` (default: the built-in ur5e); returns the seconds it took."""
-    from .kinematics import KinematicsWorkspace, fk, jacobian, link_poses
     from .loader import load_robot
 
     start = time.perf_counter()
     robot = load_robot("ur5e") if robot is None else robot
     q = np.zeros(robot.n)
     Q = np.zeros((2, robot.n))
+    _warm_kinematics(robot, q, Q)
+    _warm_dynamics(robot, q, Q)
+    _warm_singularity(robot, q)
+    return time.perf_counter() - start
+
+
+def _warm_kinematics(robot, q, Q):
+    """FK, link poses and Jacobians in every frame: workspace entry points, single and batch paths."""
+    from .kinematics import KinematicsWorkspace, fk, jacobian, link_poses
+
     for frame in ("base", "tool", "space"):
         KinematicsWorkspace(robot, frame).jacobian(q)
         jacobian(robot, q, frame)
         jacobian(robot, Q, frame)
     KinematicsWorkspace(robot).pose(q)
     fk(robot, q), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
-    _warm_dynamics(robot, q, Q)
-    return time.perf_counter() - start
 
 
 def _warm_dynamics(robot, q, Q):
@@ -44,6 +51,18 @@ def _warm_dynamics(robot, q, Q):
     ws.rnea(q, q, q), ws.gravity_torques(q), ws.mass_matrix(q), coriolis_torques(robot, q, q, ws)
     for x in (list(q), Q):  # the checked (non-specialized) single path and the batches
         rnea(robot, x, x, x, wrench=F), gravity_torques(robot, x), mass_matrix(robot, x), coriolis_matrix(robot, x, x)
+
+
+def _warm_singularity(robot, q):
+    """Singularity metrics (one configuration and batches) and the recording analysis."""
+    from .recording import RecordingAnalyzer
+    from .singularity import SingularityAnalyzer, symmetric_eigenvalues_3
+
+    SingularityAnalyzer(robot).analyze(q + 0.1)
+    symmetric_eigenvalues_3(np.eye(3))
+    recording = RecordingAnalyzer(robot)
+    recording.add(np.arange(8.0), np.tile(q + 0.1, (8, 1)), wrench=np.zeros((8, 6)))
+    recording.finish()
 
 
 def main():
