@@ -213,6 +213,8 @@ class RecordingAnalyzer:
 
     wrench_frame: the axes of the wrenches fed to ``add``, 'base' or 'tool' (always at the tool origin).
     keep_events: events stored per kind (all are counted); plot_points: the most plot buckets kept.
+    on_metrics: called with the ``singularity.Metrics`` of each batch of samples as it is finalised (every
+    sample exactly once, in time order), e.g. to histogram σmin without a second evaluation.
     """
 
     def __init__(
@@ -225,6 +227,7 @@ class RecordingAnalyzer:
         wrench_frame="base",
         keep_events=1000,
         plot_points=2000,
+        on_metrics=None,
     ):
         if wrench_frame not in ("base", "tool"):
             raise VelkinError(f"wrench_frame: {wrench_frame!r} is not one of ['base', 'tool']")
@@ -235,6 +238,7 @@ class RecordingAnalyzer:
             raise VelkinError(f"limit_margin: expected a fraction in [0, 1), got {self.limit_margin!r}")
         self.spike_fraction = positive(spike_fraction, "spike_fraction")
         self.wrench_frame = wrench_frame
+        self._on_metrics = on_metrics
         self._analyzer = SingularityAnalyzer(robot, sigma_threshold=self.sigma_threshold)
         n, names = robot.n, robot.joint_names
         span = robot.upper - robot.lower
@@ -346,6 +350,8 @@ class RecordingAnalyzer:
         batch, J, T = self._analyzer.metrics_and_jacobians(q)
         p = np.ascontiguousarray(T[:, :, 3])
         m = batch.metrics
+        if self._on_metrics is not None:
+            self._on_metrics(m)
         near = m.sigma_min < self.sigma_threshold
         labels = batch.labels() if near.any() else None
         self._singular.add(t, near, m.sigma_min, labels)

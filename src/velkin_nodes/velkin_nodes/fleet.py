@@ -42,36 +42,17 @@ CONNECT_TIMEOUT = 10.0  # s to reach a --scheduler
 UNTRIMMED = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}  # see the module docstring
 
 
-class _CountingAnalyzer:
-    """A SingularityAnalyzer whose ``metrics`` also adds each batch's σmin to a SigmaHistogram."""
-
-    def __init__(self, inner, histogram):
-        self._inner, self._histogram = inner, histogram
-
-    def __getattr__(self, name):
-        return getattr(self._inner, name)
-
-    def metrics(self, q):
-        batch = self._inner.metrics(q)
-        self._histogram.add(batch.metrics.sigma_min)
-        return batch
-
-
 class SigmaHistogram:
     """Counts of σmin over every sample of a bag in the bins SIGMA_BINS.
 
-    RecordingAnalyzer computes the metrics of each finalised sample exactly once, through its SingularityAnalyzer;
-    ``observe`` wraps that analyzer (velkin_core.recording has no public per-sample hook), so the histogram costs one
-    numpy.histogram per chunk and no second evaluation."""
+    ``add_metrics`` is RecordingAnalyzer's ``on_metrics`` hook: the metrics of each finalised sample, computed once
+    for the analysis, cost one numpy.histogram per chunk and no second evaluation."""
 
     def __init__(self):
         self.counts = np.zeros(len(SIGMA_BINS) - 1, dtype=np.int64)
 
-    def observe(self, analyzer):
-        analyzer._analyzer = _CountingAnalyzer(analyzer._analyzer, self)
-
-    def add(self, sigma_min):
-        s = np.asarray(sigma_min, dtype=float)
+    def add_metrics(self, metrics):
+        s = np.asarray(metrics.sigma_min, dtype=float)
         s = np.clip(s[np.isfinite(s)], SIGMA_BINS[0], SIGMA_BINS[-1])
         self.counts += np.histogram(s, SIGMA_BINS)[0]
 
@@ -117,7 +98,7 @@ def analyse_for_fleet(path, robot, options, with_report):
     plots with ``with_report``), or {"path": path, "error": one line} when the bag cannot be analysed."""
     try:
         histogram = SigmaHistogram()
-        summary, info, robot = analyse_bag(path, robot, options, observe=histogram.observe)
+        summary, info, robot = analyse_bag(path, robot, options, on_metrics=histogram.add_metrics)
         row = bag_row(path, summary, info, histogram)
         if with_report:
             with tempfile.TemporaryDirectory(prefix="velkin-report-") as tmp:

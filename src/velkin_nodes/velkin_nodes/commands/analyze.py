@@ -277,10 +277,10 @@ def recorded_robot(reader, options):
     return robot, note
 
 
-def analyse_bag(path, robot, options, progress=False, observe=None):
+def analyse_bag(path, robot, options, progress=False, on_metrics=None):
     """Run the analysis of the bag at ``path``: (RecordingSummary, info dict about the bag and what could not be
     read, Robot). ``robot`` None: the bag's recorded description (recorded_robot). ``progress``: draw the bar on
-    a terminal; ``observe(analyzer)`` is called with the RecordingAnalyzer before the first sample."""
+    a terminal; ``on_metrics``: RecordingAnalyzer's hook, given the singularity metrics of every sample."""
     with BagReader(path) as reader:
         notes, robot_source = [], "--robot"
         if robot is None:
@@ -294,9 +294,8 @@ def analyse_bag(path, robot, options, progress=False, observe=None):
             sigma_threshold=options.sigma_threshold,
             limit_margin=options.limit_margin,
             wrench_frame=w_frame or "base",
+            on_metrics=on_metrics,
         )
-        if observe is not None:
-            observe(analyzer)
         wrenches = WrenchStream(path, w_topic) if w_topic else None
         progress = Progress(reader.topics[topic].count, progress)
         t0_ns, key = None, "t_ns"
