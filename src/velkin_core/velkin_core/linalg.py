@@ -41,47 +41,106 @@ def _rotate_columns(X, p, q, c, s):
 
 
 @kernel
-def jacobi_orthogonalize(W, V, accumulate):
-    """Rotate the columns of W (m, n) in place until they are mutually orthogonal (one-sided Jacobi, GVL sec. 8.6.3).
+def _schur_rotation(alpha, beta, gamma):
+    """(c, s) of the rotation [[c, s], [-s, c]] that diagonalises [[alpha, gamma], [gamma, beta]] (GVL Algorithm
+    8.5.1, the smaller angle): with d = beta - alpha, r = sqrt(d^2 + 4 gamma^2) and u = |d| + r,
+    t = tan(theta) = 2 gamma sgn(d) / u and 1 + t^2 = 2 r / u, so c = u / sqrt(2 r u), s = 2 gamma sgn(d) / sqrt(2 r u):
+    two square roots and one division on the critical path instead of three divisions and two roots.
+    (Squares the column norms: for entries below ~1e75, as Jacobians are.)"""
+    d = beta - alpha
+    r = math.sqrt(d * d + 4.0 * gamma * gamma)
+    u = abs(d) + r
+    inverse = 1.0 / math.sqrt(2.0 * r * u)
+    return u * inverse, (2.0 * gamma if d >= 0.0 else -2.0 * gamma) * inverse
 
-    With ``accumulate``, V (n, n) is set to the product of the rotations (W_out = W_in V); otherwise V is
-    not touched (any array, e.g. (0, 0)). Returns the number of sweeps.
+
+@kernel
+def jacobi_orthogonalize(W, cols, V, accumulate):
+    """Rotate the first ``cols`` columns of W (m, n) in place until they are mutually orthogonal (one-sided Jacobi,
+    GVL sec. 8.6.3, cyclic by rows). With ``accumulate`` the same rotations are applied to the columns of V
+    (V <- V J_pq: starting from I, W_out = W_in V); otherwise V is not touched (any array, e.g. (0, 0)).
+    Returns the number of sweeps.
     """
-    m, n = W.shape
-    if accumulate:
-        for i in range(n):
-            for j in range(n):
-                V[i, j] = 1.0 if i == j else 0.0
-    tol = math.sqrt(m) * _EPS
+    m = W.shape[0]
+    tol2 = m * _EPS * _EPS  # (sqrt(m) eps)^2: the orthogonality test squared, no square roots per pair
     frobenius2 = 0.0
     for i in range(m):
-        for j in range(n):
+        for j in range(cols):
             frobenius2 += W[i, j] * W[i, j]
     negligible = _EPS * _EPS * frobenius2  # a column this short is zero to working precision
     for sweep in range(1, MAX_SWEEPS + 1):
         rotated = False
-        for p in range(n - 1):
-            for q in range(p + 1, n):
+        for p in range(cols - 1):
+            for q in range(p + 1, cols):
                 alpha = beta = gamma = 0.0
                 for i in range(m):
                     alpha += W[i, p] * W[i, p]
                     beta += W[i, q] * W[i, q]
                     gamma += W[i, p] * W[i, q]
-                if alpha <= negligible or beta <= negligible or abs(gamma) <= tol * math.sqrt(alpha) * math.sqrt(beta):
+                if alpha <= negligible or beta <= negligible or gamma * gamma <= tol2 * alpha * beta:
                     continue
                 rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)  # symmetric Schur rotation, GVL Algorithm 8.5.1
-                if abs(zeta) > 1e150:
-                    t = 0.5 / zeta
-                else:
-                    t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + t * t)
-                _rotate_columns(W, p, q, c, t * c)
+                c, s = _schur_rotation(alpha, beta, gamma)
+                _rotate_columns(W, p, q, c, s)
                 if accumulate:
-                    _rotate_columns(V, p, q, c, t * c)
+                    _rotate_columns(V, p, q, c, s)
         if not rotated:
             return sweep
     return MAX_SWEEPS
+
+
+@kernel
+def lq_householder(W, tau):
+    """W (m, n), m <= n, in place: W = [L 0] H_{m-1} ... H_0 with L lower triangular (LQ, the transposed
+    Householder QR of GVL Algorithm 5.2.1; reflectors by GVL Algorithm 5.1.1). Row j keeps L[j, :j+1] and,
+    right of the diagonal, the reflector H_j = I - tau_j v v^T (v_j = 1 implied); tau (m,)."""
+    m, n = W.shape
+    for j in range(m):
+        sigma = 0.0
+        for c in range(j + 1, n):
+            sigma += W[j, c] * W[j, c]
+        x0 = W[j, j]
+        if sigma == 0.0:
+            tau[j] = 0.0
+            continue
+        mu = math.sqrt(x0 * x0 + sigma)
+        v0 = x0 - mu if x0 <= 0.0 else -sigma / (x0 + mu)
+        tau[j] = 2.0 * v0 * v0 / (sigma + v0 * v0)
+        W[j, j] = mu
+        for c in range(j + 1, n):
+            W[j, c] /= v0
+        for r in range(j + 1, m):  # W[r, j:] <- W[r, j:] H_j
+            w = W[r, j]
+            for c in range(j + 1, n):
+                w += W[r, c] * W[j, c]
+            w *= tau[j]
+            W[r, j] -= w
+            for c in range(j + 1, n):
+                W[r, c] -= w * W[j, c]
+
+
+@kernel
+def _lq_basis(W, tau, V):
+    """V (n, n) = H_0 H_1 ... H_{m-1} from the reflectors ``lq_householder`` left in W (backward accumulation,
+    GVL sec. 5.1.6), so that A V = [L 0]; then clears the reflectors from W, leaving [L 0]."""
+    m, n = W.shape
+    for i in range(n):
+        for j in range(n):
+            V[i, j] = 1.0 if i == j else 0.0
+    for j in range(m - 1, -1, -1):
+        if tau[j] == 0.0:
+            continue
+        for c in range(j, n):  # V[j:, c] <- H_j V[j:, c]
+            w = V[j, c]
+            for r in range(j + 1, n):
+                w += W[j, r] * V[r, c]
+            w *= tau[j]
+            V[j, c] -= w
+            for r in range(j + 1, n):
+                V[r, c] -= w * W[j, r]
+    for j in range(m):
+        for c in range(j + 1, n):
+            W[j, c] = 0.0
 
 
 @kernel
@@ -109,19 +168,41 @@ def _column_norms_sorted(W, s, V, accumulate):
 
 
 @kernel
+def _precondition(A, W, s, V, accumulate):
+    """W = A, reduced for Jacobi: for m <= n the LQ factor [L 0] (V = the orthogonal factor when accumulating:
+    Jacobi on the m columns of L converges in fewer sweeps than on A's n, Drmac & Veselic 2008), for m > n A
+    itself (V = I). Returns the number of columns left to orthogonalise. s (>= m) is scratch."""
+    m, n = A.shape
+    for i in range(m):
+        for j in range(n):
+            W[i, j] = A[i, j]
+    if m > n:
+        if accumulate:
+            for i in range(n):
+                for j in range(n):
+                    V[i, j] = 1.0 if i == j else 0.0
+        return n
+    lq_householder(W, s)
+    if accumulate:
+        _lq_basis(W, s, V)
+    else:
+        for j in range(m):
+            for c in range(j + 1, n):
+                W[j, c] = 0.0
+    return m
+
+
+@kernel
 def svd_jacobi(A, W, s, V):
     """A (m, n) = U diag(s) V^T by one-sided Jacobi (module docstring); A is read only (unless W is A).
 
     Writes W (m, n) = A V = U diag(s) (column j is s_j u_j: divide by s_j for the unit left singular
     vector), s (n,) the column norms of W in descending order (the singular values; for m < n the last
-    n - m are ~0) and V (n, n) orthogonal, the right singular vectors (for m < n its last n - m columns
+    n - m are 0) and V (n, n) orthogonal, the right singular vectors (for m < n its last n - m columns
     span the null space of A). Returns the number of sweeps.
     """
-    m, n = A.shape
-    for i in range(m):
-        for j in range(n):
-            W[i, j] = A[i, j]
-    sweeps = jacobi_orthogonalize(W, V, True)
+    cols = _precondition(A, W, s, V, True)
+    sweeps = jacobi_orthogonalize(W, cols, V, True)
     _column_norms_sorted(W, s, V, True)
     return sweeps
 
@@ -133,19 +214,15 @@ def singular_values(A, s, W):
     The same one-sided Jacobi as ``svd_jacobi`` without accumulating V (cheaper); returns the sweeps.
     """
     m, n = A.shape
-    for i in range(m):
-        for j in range(n):
-            W[i, j] = A[i, j]
-    sweeps = jacobi_orthogonalize(W, W[:0, :0], False)
-    norms = W[0]  # W is spent: its first row takes the column norms
-    for j in range(n):
+    k = min(m, n)
+    cols = _precondition(A, W, s, W[:0, :0], False)
+    sweeps = jacobi_orthogonalize(W, cols, W[:0, :0], False)
+    for j in range(k):
         x = 0.0
         for i in range(m):
             x += W[i, j] * W[i, j]
-        norms[j] = math.sqrt(x)
-    _sort_descending(norms, n)
-    for j in range(min(m, n)):  # for m < n the other n - m are ~0
-        s[j] = norms[j]
+        s[j] = math.sqrt(x)
+    _sort_descending(s, k)
     return sweeps
 
 

@@ -34,27 +34,58 @@ along the weak directions), ``"limited"`` (joints saturated, full twist still ac
 ``track`` closes the loop (CLIK, seed 000): xi = xi_d + K e with the pose error e = [p_d - p;
 log(R_d R^T)] (base axes; Lynch & Park sec. 3.2.3.3 for the logarithm). ``acceleration`` inverts
 x_ddot = J q_ddot + J_dot q_dot: q_ddot = J^#(x_ddot - J_dot q_dot) (Siciliano et al. 2009, ch. 3).
+
+Compiled: the whole step is one numba kernel (``resolve_step``: command-frame Jacobian, SVD by
+one-sided Jacobi (velkin_core.linalg), damping, weights, SNS, position limits, null-space terms)
+over buffers the Resolver allocates once (Pinocchio's Data); a step allocates nothing. With
+U S = A V = W, the damped inverse is applied as D V diag(1 / (s_i^2 + lambda^2)) W^T b, which is
+D V G U^T b without dividing by a small s_i.
 """
+
 
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from .chain import BASE, TOOL, jacobian_into, reference_pose_into
 from .checks import finite_vector, positive, rigid_transform
 from .errors import VelkinError
 from .jdot import jacobian_dot
-from .kinematics import fk, jacobian
+from .jit import any_layout, kernel, specialization
+from .kinematics import fk, jacobian, reference_target
+from .linalg import svd_jacobi
 from .se3 import rotate_twist, so3_log
-from .singularity import ROWS, arm_structure, manipulability_gradient, rank_tolerance
+from .singularity import ROWS, arm_structure, manipulability_gradient
 
 STATUSES = ("ok", "damped", "limited", "scaled")
 DAMPING_EPSILON = 0.05
 DAMPING_LAMBDA_MAX = 0.05
 CLIK_GAIN = 10.0
 _FEASIBILITY_TOL = 1e-12
+_EPS = float(np.finfo(float).eps)
+_OK, _DAMPED, _LIMITED, _SCALED, _BAD_INPUT = 0, 1, 2, 3, -1
+_AUTO, _NONE, _FIXED = 0, 1, 2  # damping modes
+_FRAME_BASE, _FRAME_TOOL, _FRAME_OTHER = 0, 1, 2  # command frames: base axes, tool axes, a named frame's axes
+
+# The workspace buffers (Resolver.__init__), one row each of ``vecs`` (width max(n, 6, 4)):
+_D, _DFREE, _UPPER, _LOWER, _VMAX, _HI, _LO, _A, _C, _FIXED_Q, _BEST_A, _BEST_C = range(12)
+_QDOT, _TWIST, _SV, _S, _B, _W, _JF, _MANIP, _SECONDARY, _LIMIT_LOWER, _LIMIT_UPPER, _PARAMS = range(12, 24)
+_ROWS = 24
+_EPSILON, _LAMBDA_MAX, _LAMBDA2_FIXED, _CENTRING = range(4)  # in vecs[_PARAMS]
+# ``mats`` (4, max(6, n), n): the command-frame Jacobian J6, its task rows J, W = A V and V.
+_J6, _JT, _WM, _VM = range(4)
+# ``index`` (int64): a header, then the task rows, then (mode, link) per command frame slot.
+_MODE, _LIMITS, _RANK, _SECONDARY_ON, _M, _TIP_LINK = range(6)
+_HEADER = 6
+# ``flags`` (3, n) bool: Result.saturated, the free joints, the best free set of the greedy SNS.
+_SATURATED, _FREE, _BEST_FREE = range(3)
+# ``poses`` (n + 3 + frames, 3, 4): link poses 0..n-1, the tool pose n, the command frame's pose n + 1,
+# the tool's target n + 2 (tip link -> tool), then each command frame slot's target.
 
 
+@kernel
 def adaptive_damping(sigma_min, epsilon, lambda_max):
     """lambda^2 = (1 - (s / eps)^2) lambda_max^2 for s < eps, else 0 (Nakamura & Hanafusa 1986; Chiaverini 1997)."""
     if sigma_min >= epsilon:
@@ -63,58 +94,403 @@ def adaptive_damping(sigma_min, epsilon, lambda_max):
 
 
 def damped_gains(s, lambda2, tol):
-    """G_i = s_i / (s_i^2 + lambda^2), 0 for s_i <= tol: the damped least-squares inverse V G U^T (1 / s_i undamped)."""
+    """G_i = s_i / (s_i^2 + lambda^2), 0 for s_i <= tol: the damped least-squares inverse V G U^T (1 / s_i undamped).
+    numpy, for statics.joint_wrench's U G V^T; the step applies the same inverse in compiled code (``damped_apply``)."""
     if s[-1] <= tol:
         return s / np.where(s > tol, s * s + lambda2, np.inf)
     return s / (s * s + lambda2) if lambda2 else 1.0 / s
 
 
+@kernel
+def joint_scale_range(a, b, lo, hi):
+    """(up, down): lo <= s a + b <= hi holds for down <= s <= up (one joint of Flacco's getTaskScalingFactor);
+    a joint the task does not move (a = 0) allows every s if b is within its bounds (to 1e-12), none otherwise."""
+    if a > 0.0:
+        return (hi - b) / a, (lo - b) / a
+    if a < 0.0:
+        return (lo - b) / a, (hi - b) / a
+    if b < lo - _FEASIBILITY_TOL or b > hi + _FEASIBILITY_TOL:
+        return -np.inf, -np.inf
+    return np.inf, -np.inf
+
+
+@kernel
 def task_scaling_factor(a, b, lo, hi):
     """Largest s in [0, 1] with lo <= s a + b <= hi, and the most critical joint (the first bound s a + b meets as s
     grows): Flacco, De Luca & Khatib 2012, getTaskScalingFactor. s = 0 when no s >= 0 is feasible."""
-    rising, moving = a > 0, a != 0
-    up = np.divide(np.where(rising, hi, lo) - b, a, out=np.full(a.shape, np.inf), where=moving)
-    down = np.divide(np.where(rising, lo, hi) - b, a, out=np.full(a.shape, -np.inf), where=moving)
-    if not moving.all():  # a joint the task does not move must already be within its bounds
-        up[~moving & ((b < lo - _FEASIBILITY_TOL) | (b > hi + _FEASIBILITY_TOL))] = -np.inf
-    j = int(up.argmin())
-    s_max, s_min = up[j], down.max()
-    return (min(1.0, float(s_max)) if s_max >= max(s_min, 0.0) else 0.0), j
+    up_min, down_max, critical = np.inf, -np.inf, 0
+    for i in range(a.shape[0]):
+        up, down = joint_scale_range(a[i], b[i], lo[i], hi[i])
+        if up < up_min:
+            up_min, critical = up, i
+        down_max = max(down_max, down)
+    return (min(1.0, up_min) if up_min >= max(down_max, 0.0) else 0.0), critical
 
 
-def max_task_scale(a, n, lo, hi):
+@kernel
+def _null_line(a, n, lo, hi):
+    """(L, H, An) of a joint with n != 0: lo <= s a + y n <= hi reads L - s An <= y <= H - s An."""
+    if n > 0.0:
+        return lo / n, hi / n, a / n
+    return hi / n, lo / n, a / n
+
+
+@kernel
+def max_task_scale_into(a, n, lo, hi, out):
     """The exact largest s in [0, 1] with lo <= s a + y n <= hi for some y: the task scaling of SNS when one
     null-space direction n is left (the linear program over (s, y), by Fourier-Motzkin elimination of y).
 
-    Joint i with n_i != 0 bounds y from below by l_i(s) and from above by u_i(s) (lines in s, sides by the sign
-    of n_i); a y exists iff l_i(s) <= u_j(s) for every pair (i, j), each pair a bound on s; joints with n_i = 0
-    bound s directly. Returns (s, q_dot) with y nearest 0: the least-norm solution when a is orthogonal to n.
+    Joint i with n_i != 0 bounds y from below by l_i(s) = L_i - s An_i and from above by u_i(s) = H_i - s An_i;
+    a y exists iff l_i(s) <= u_j(s) for every pair (i, j), each pair a bound on s; joints with n_i = 0 bound s
+    directly. Writes q_dot = s a + y n with y nearest 0 (the least-norm solution when a is orthogonal to n) into
+    out and returns s.
     """
-    m = n != 0
-    fixed = ~m
-    s_max = task_scaling_factor(a[fixed], np.zeros(int(fixed.sum())), lo[fixed], hi[fixed])[0] if fixed.any() else 1.0
-    rising = n[m] > 0
-    L = np.where(rising, lo[m], hi[m]) / n[m]  # l_i(s) = L_i - s An_i
-    H = np.where(rising, hi[m], lo[m]) / n[m]  # u_j(s) = H_j - s An_j
-    An = a[m] / n[m]
-    slope = An[None, :] - An[:, None]  # l_i(s) - u_j(s) = (L_i - H_j) + s slope_ij <= 0
-    bound = np.divide(H[None, :] - L[:, None], slope, out=np.full(slope.shape, np.inf), where=slope > 0)
-    s_max = max(0.0, min(s_max, float(bound.min())))
-    y = min(max(0.0, float((L - s_max * An).max())), float((H - s_max * An).min()))
-    return s_max, np.clip(s_max * a + y * n, lo, hi)
+    count = a.shape[0]
+    s_max, up_min, down_max, fixed = 1.0, np.inf, -np.inf, False
+    for i in range(count):
+        if n[i] == 0.0:
+            fixed = True
+            up, down = joint_scale_range(a[i], 0.0, lo[i], hi[i])
+            up_min, down_max = min(up_min, up), max(down_max, down)
+    if fixed:
+        s_max = min(1.0, up_min) if up_min >= max(down_max, 0.0) else 0.0
+    bound = np.inf
+    for i in range(count):
+        if n[i] != 0.0:
+            L_i, _, An_i = _null_line(a[i], n[i], lo[i], hi[i])
+            for j in range(count):
+                if n[j] != 0.0:
+                    _, H_j, An_j = _null_line(a[j], n[j], lo[j], hi[j])
+                    slope = An_j - An_i  # l_i(s) - u_j(s) = (L_i - H_j) + s slope <= 0
+                    if slope > 0.0:
+                        bound = min(bound, (H_j - L_i) / slope)
+    s_max = max(0.0, min(s_max, bound))
+    y_low, y_high = -np.inf, np.inf
+    for i in range(count):
+        if n[i] != 0.0:
+            L_i, H_i, An_i = _null_line(a[i], n[i], lo[i], hi[i])
+            y_low, y_high = max(y_low, L_i - s_max * An_i), min(y_high, H_i - s_max * An_i)
+    y = min(max(0.0, y_low), y_high)
+    for i in range(count):
+        out[i] = min(max(s_max * a[i] + y * n[i], lo[i]), hi[i])
+    return s_max
 
 
-def pose_error(T, T_desired):
-    """e = [p_d - p; log(R_d R^T)] (6,), base axes: the twist that moves T to T_d in unit time, to first order."""
-    return np.concatenate([T_desired[:3, 3] - T[:3, 3], so3_log(T_desired[:3, :3] @ T[:3, :3].T)])
+def max_task_scale(a, n, lo, hi):
+    """(s, q_dot (n,)) of ``max_task_scale_into`` for float vectors a, n, lo, hi."""
+    a, n, lo, hi = (np.ascontiguousarray(x, dtype=float) for x in (a, n, lo, hi))
+    out = np.empty(a.shape)
+    return max_task_scale_into(a, n, lo, hi, out), out
+
+
+@kernel
+def joint_limit_gradient_into(q, lower, upper, out):
+    """dH/dq of H = 1/2 sum ((q_i - mid_i) / (upper_i - lower_i))^2 (Liegeois 1977): 0 for joints without finite limits."""
+    for i in range(q.shape[0]):
+        span = upper[i] - lower[i]
+        out[i] = (q[i] - 0.5 * (lower[i] + upper[i])) / (span * span) if math.isfinite(span) else 0.0
 
 
 def joint_limit_gradient(q, lower, upper):
-    """dH/dq of H = 1/2 sum ((q_i - mid_i) / (upper_i - lower_i))^2 (Liegeois 1977): 0 for joints without finite limits."""
-    span = upper - lower
-    with np.errstate(invalid="ignore"):
-        g = (q - 0.5 * (lower + upper)) / (span * span)
-    return np.where(np.isfinite(span), g, 0.0)
+    """``joint_limit_gradient_into`` as a new array (n,)."""
+    q, lower, upper = (np.ascontiguousarray(x, dtype=float) for x in (q, lower, upper))
+    out = np.empty(q.shape)
+    joint_limit_gradient_into(q, lower, upper, out)
+    return out
+
+
+@kernel
+def velocity_bounds_into(q, dt, upper, lower, vmax, hi, lo):
+    """hi, lo: |q_dot| <= v_max and q + q_dot dt inside [lower, upper] (margins applied); beyond a bound only motion
+    back is allowed: hi = clip((upper - q) / dt, 0, v_max), lo = clip((lower - q) / dt, -v_max, 0)."""
+    for i in range(q.shape[0]):
+        hi[i] = min(max((upper[i] - q[i]) / dt, 0.0), vmax[i])
+        lo[i] = min(max((lower[i] - q[i]) / dt, -vmax[i]), 0.0)
+
+
+@kernel
+def _lambda2(s, vecs, index):
+    """lambda^2 of the damping mode: adaptive from s_r (r: the arm's task rank), none (0) or fixed."""
+    mode = index[_MODE]
+    if mode == _AUTO:
+        return adaptive_damping(s[index[_RANK] - 1], vecs[_PARAMS, _EPSILON], vecs[_PARAMS, _LAMBDA_MAX])
+    return 0.0 if mode == _NONE else vecs[_PARAMS, _LAMBDA2_FIXED]
+
+
+@kernel
+def damped_apply(W, V, s, k, tol, lambda2, d, rhs, w, out):
+    """out = D V G U^T rhs with G_i = s_i / (s_i^2 + lambda^2) (0 for s_i <= tol), computed as
+    D V diag(1 / (s_i^2 + lambda^2)) W^T rhs from W = A V = U S (damped least squares, Nakamura & Hanafusa 1986;
+    Chiaverini 1997; the pseudo-inverse for lambda = 0). w (k,) is scratch."""
+    m, n = W.shape
+    for j in range(k):
+        x = 0.0
+        if s[j] > tol:
+            for i in range(m):
+                x += W[i, j] * rhs[i]
+            x /= s[j] * s[j] + lambda2
+        w[j] = x
+    for i in range(n):
+        x = 0.0
+        for j in range(k):
+            x += V[i, j] * w[j]
+        out[i] = d[i] * x
+
+
+@kernel
+def _solve_free(J, b, saturated, lambda2, vecs, index, mats):
+    """Over the free joints (saturated columns zeroed by D_f = dfree): a = D_f A_f^# b, the part that scales with
+    the task, and c = fixed + D_f A_f^#(-J fixed), the rest (0 while nothing is saturated). Leaves the SVD of
+    A_f = J D_f in mats (W, V) and vecs[_S]; returns lambda^2 (from this s when the given one is < 0: the whole
+    arm's damping is kept while joints saturate) and the rank tolerance s_1 max(m, n) eps."""
+    m, n = J.shape
+    k = min(m, n)
+    d, W, V, s = vecs[_DFREE], mats[_WM, :m], mats[_VM, :n], vecs[_S]
+    for i in range(m):
+        for j in range(n):
+            W[i, j] = J[i, j] * d[j]
+    svd_jacobi(W, W, s, V)
+    if lambda2 < 0.0:
+        lambda2 = _lambda2(s, vecs, index)
+    tol = s[0] * max(m, n) * _EPS
+    damped_apply(W, V, s, k, tol, lambda2, d, b, vecs[_W], vecs[_A])
+    if saturated:
+        fixed, jf, c = vecs[_FIXED_Q], vecs[_JF], vecs[_C]
+        for i in range(m):
+            x = 0.0
+            for j in range(n):
+                x += J[i, j] * fixed[j]
+            jf[i] = x
+        damped_apply(W, V, s, k, tol, lambda2, d, jf, vecs[_W], c)
+        for i in range(n):
+            c[i] = fixed[i] - c[i]
+    return lambda2, tol
+
+
+@kernel
+def _count_above(s, k, tol):
+    r = 0
+    for j in range(k):
+        if s[j] > tol:
+            r += 1
+    return r
+
+
+@kernel
+def _within(x, lo, hi):
+    for i in range(x.shape[0]):
+        if x[i] > hi[i] or x[i] < lo[i]:
+            return False
+    return True
+
+
+@kernel
+def _hold(x, lo, hi, out, free):
+    """out = clip(x, lo, hi) (x may be out); the joints at a bound (to 1e-12) are not free. Returns their number."""
+    held = 0
+    for i in range(x.shape[0]):
+        v = min(max(x[i], lo[i]), hi[i])
+        out[i] = v
+        free[i] = v < hi[i] - _FEASIBILITY_TOL and v > lo[i] + _FEASIBILITY_TOL
+        held += not free[i]
+    return held
+
+
+@kernel
+def _saturate_in_null_space(J, b, lambda2, full_rank, vecs, index, mats, flags):
+    """SNS (Flacco, De Luca & Khatib 2012, Algorithm 1) for two or more redundant joints: saturate the most
+    critical joint and redistribute the task over the others until q_dot is within the bounds; if the free
+    joints lose the task's rank first, scale the task of the best saturation set seen. Leaves q_dot in
+    vecs[_QDOT] and the final free set's SVD in the workspace; returns (scale, saturated joints, its rank)."""
+    m, n = J.shape
+    k = min(m, n)
+    qdot, a, c, hi, lo = vecs[_QDOT, :n], vecs[_A, :n], vecs[_C, :n], vecs[_HI, :n], vecs[_LO, :n]
+    fixed, dfree, d = vecs[_FIXED_Q], vecs[_DFREE], vecs[_D]
+    free, best_free = flags[_FREE], flags[_BEST_FREE]
+    best_a, best_c = vecs[_BEST_A], vecs[_BEST_C]
+    best_scale, saturated, tol = -1.0, 0, 0.0
+    for _ in range(n):
+        factor, j = task_scaling_factor(a, c, lo, hi)
+        if factor > best_scale:
+            best_scale = factor
+            for i in range(n):
+                best_a[i], best_c[i], best_free[i] = a[i], c[i], free[i]
+        fixed[j] = hi[j] if qdot[j] > hi[j] else lo[j]
+        free[j], dfree[j] = False, 0.0
+        saturated += 1
+        _, tol = _solve_free(J, b, True, lambda2, vecs, index, mats)
+        if _count_above(vecs[_S], k, tol) < full_rank:
+            break  # the other joints cannot carry the task
+        for i in range(n):
+            qdot[i] = a[i] + c[i]
+        if _within(qdot, lo, hi):
+            return 1.0, saturated, _count_above(vecs[_S], k, tol)
+    saturated = 0
+    for i in range(n):
+        free[i] = best_free[i]
+        if free[i]:
+            fixed[i], dfree[i] = 0.0, d[i]
+        else:
+            saturated += 1
+            dfree[i] = 0.0
+        qdot[i] = max(min(best_a[i] * best_scale + best_c[i], hi[i]), lo[i])  # rounding only: the set is feasible
+    if index[_SECONDARY_ON]:  # the null space of the best set, for the secondary objective
+        _, tol = _solve_free(J, b, saturated > 0, lambda2, vecs, index, mats)
+    return best_scale, saturated, _count_above(vecs[_S], k, tol)
+
+
+@kernel
+def _add_secondary(q, rank, vecs, index, mats, flags):
+    """q_dot += beta D N z, z = D^-1 q_dot_0 on the free joints, N = I - V_r V_r^T (the exact null space of A_f; V of
+    the last solve), beta in [0, 1] the largest that keeps the limits. q_dot_0 = -k_c dH/dq (joint centring,
+    Liegeois 1977) plus the manipulability term the Resolver left in vecs[_MANIP] (Yoshikawa 1985)."""
+    n = q.shape[0]
+    V, d, free = mats[_VM, :n], vecs[_D], flags[_FREE]
+    z, t, secondary = vecs[_SECONDARY, :n], vecs[_W], vecs[_JF]
+    centring = vecs[_PARAMS, _CENTRING]
+    if centring:
+        joint_limit_gradient_into(q, vecs[_LIMIT_LOWER, :n], vecs[_LIMIT_UPPER, :n], z)
+    for i in range(n):
+        q0 = -(centring * z[i]) if centring else 0.0
+        z[i] = (q0 + vecs[_MANIP, i]) / d[i] if free[i] else 0.0
+    for r in range(rank):  # t = V_r^T z
+        x = 0.0
+        for i in range(n):
+            x += V[i, r] * z[i]
+        t[r] = x
+    for i in range(n):
+        x = 0.0
+        for r in range(rank):
+            x += V[i, r] * t[r]
+        secondary[i] = d[i] * (z[i] - x)
+    qdot = vecs[_QDOT, :n]
+    beta = task_scaling_factor(secondary[:n], qdot, vecs[_LO, :n], vecs[_HI, :n])[0] if index[_LIMITS] else 1.0
+    for i in range(n):
+        qdot[i] += beta * secondary[i]
+
+
+@kernel
+def command_jacobian_into(chain, q, frame, poses, index, J6):
+    """J6 (6, n): the tool origin's Jacobian in the axes of command frame slot ``frame``: base axes (Spong's J),
+    tool axes (Craig's ^N J) or a named frame F's, [R_0F^T v; R_0F^T w]. False (nothing computed) unless q is valid."""
+    n = chain.shape[0]
+    slot = _HEADER + index[_M] + 2 * frame
+    mode, link = index[slot], index[slot + 1]
+    code = TOOL if mode == _FRAME_TOOL else BASE
+    if not jacobian_into(chain, q, index[_TIP_LINK], poses[n + 2], code, poses, J6):
+        return False
+    if mode == _FRAME_OTHER:
+        R = poses[n + 1]
+        reference_pose_into(poses, link, poses[n + 3 + frame], R)
+        for c in range(n):
+            for h in (0, 3):
+                x, y, z = J6[h, c], J6[h + 1, c], J6[h + 2, c]
+                J6[h, c] = R[0, 0] * x + R[1, 0] * y + R[2, 0] * z
+                J6[h + 1, c] = R[0, 1] * x + R[1, 1] * y + R[2, 1] * z
+                J6[h + 2, c] = R[0, 2] * x + R[1, 2] * y + R[2, 2] * z
+    return True
+
+
+@kernel
+def _task_rows(J6, xi, index, J, b):
+    """J = the task rows of J6, b = those of xi."""
+    for r in range(J.shape[0]):
+        row = index[_HEADER + r]
+        b[r] = xi[row]
+        for c in range(J.shape[1]):
+            J[r, c] = J6[row, c]
+
+
+@kernel
+def _reset(vecs, flags, n):
+    """Every joint free, nothing fixed: what the previous step's limits changed."""
+    for i in range(n):
+        flags[_FREE, i] = True
+        vecs[_FIXED_Q, i] = 0.0
+        vecs[_C, i] = 0.0
+        vecs[_DFREE, i] = vecs[_D, i]
+
+
+@kernel
+def resolve_step(chain, q, xi, dt, frame, poses, mats, vecs, index, flags):
+    """One step (module docstring) for q (n,), twist xi (6,) in command frame slot ``frame`` and period dt.
+
+    Writes the Result's buffers (vecs[_QDOT], vecs[_TWIST], vecs[_SV], flags[_SATURATED]) and returns
+    (status code, scale, damping lambda); the status is -1 (and nothing is written) for a q, xi or dt that is
+    not finite or of the wrong length.
+    """
+    n, m = chain.shape[0], index[_M]
+    k = min(m, n)
+    if not (xi.shape[0] == 6 and math.isfinite(dt) and dt > 0.0):
+        return _BAD_INPUT, 1.0, 0.0
+    for v in xi:
+        if not math.isfinite(v):
+            return _BAD_INPUT, 1.0, 0.0
+    J6 = mats[_J6, :6]
+    if not command_jacobian_into(chain, q, frame, poses, index, J6):
+        return _BAD_INPUT, 1.0, 0.0
+    J, b = mats[_JT, :m], vecs[_B, :m]
+    _task_rows(J6, xi, index, J, b)
+    _reset(vecs, flags, n)
+    limits = index[_LIMITS] != 0
+    hi, lo, qdot, a, free = vecs[_HI, :n], vecs[_LO, :n], vecs[_QDOT, :n], vecs[_A, :n], flags[_FREE]
+    if limits:
+        velocity_bounds_into(q, dt, vecs[_UPPER], vecs[_LOWER], vecs[_VMAX], hi, lo)
+    lambda2, tol = _solve_free(J, b, False, -1.0, vecs, index, mats)
+    s = vecs[_S]
+    for j in range(k):
+        vecs[_SV, j] = s[j]
+    scale, saturated, rank = 1.0, 0, _count_above(s, k, tol)
+    for i in range(n):
+        qdot[i] = a[i]
+    if limits and not _within(qdot, lo, hi):
+        redundancy = n - rank
+        if redundancy == 0:  # no joint can take over: scale by the factor of the most critical joint
+            scale = task_scaling_factor(a, vecs[_C, :n], lo, hi)[0]
+            for i in range(n):
+                qdot[i] = scale * a[i]
+            saturated = _hold(qdot, lo, hi, qdot, free)
+        elif redundancy == 1 and _finite(hi) and _finite(lo):
+            null = vecs[_SECONDARY, :n]  # D v_r, the one null-space direction
+            for i in range(n):
+                null[i] = vecs[_D, i] * mats[_VM, i, rank]
+            scale = max_task_scale_into(a, null, lo, hi, qdot)
+            saturated = _hold(qdot, lo, hi, qdot, free)
+        else:
+            scale, saturated, rank = _saturate_in_null_space(J, b, lambda2, rank, vecs, index, mats, flags)
+    if index[_SECONDARY_ON] and n - saturated > rank:
+        _add_secondary(q, rank, vecs, index, mats, flags)
+    for r in range(6):  # the achieved twist J q_dot, all six rows
+        x = 0.0
+        for c in range(n):
+            x += J6[r, c] * qdot[c]
+        vecs[_TWIST, r] = x
+    for i in range(n):
+        flags[_SATURATED, i] = not free[i]
+    status = _SCALED if scale < 1.0 else _LIMITED if saturated else _DAMPED if lambda2 > 0.0 else _OK
+    return status, scale, math.sqrt(lambda2)
+
+
+@kernel
+def _finite(x):
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@kernel
+def acceleration_into(J6, rhs, vecs, index, mats, out):
+    """q_ddot = D A^#_lambda rhs over the task rows of J6 (6, n) and rhs (6,), with the Resolver's weights and
+    damping (no limits): the weighted damped least-squares solve of the step, into out (n,)."""
+    n, m = J6.shape[1], index[_M]
+    J, b = mats[_JT, :m], vecs[_B, :m]
+    _task_rows(J6, rhs, index, J, b)
+    for i in range(n):
+        vecs[_DFREE, i] = vecs[_D, i]
+    _solve_free(J, b, False, -1.0, vecs, index, mats)
+    for i in range(n):
+        out[i] = vecs[_A, i]
 
 
 def check_twist(twist, field_name="twist"):
@@ -129,6 +505,11 @@ def check_damping(damping):
     if isinstance(damping, str):
         raise VelkinError(f"damping: expected 'auto', 'none' or a finite number >= 0, got {damping!r}")
     return positive(damping, "damping", allow_zero=True)
+
+
+def pose_error(T, T_desired):
+    """e = [p_d - p; log(R_d R^T)] (6,), base axes: the twist that moves T to T_d in unit time, to first order."""
+    return np.concatenate([T_desired[:3, 3] - T[:3, 3], so3_log(T_desired[:3, :3] @ T[:3, :3].T)])
 
 
 def _per_joint(values, robot, name):
@@ -161,6 +542,9 @@ class Result:
     saturated: np.ndarray
 
 
+_FLOAT = np.dtype(np.float64)
+
+
 class Resolver:
     """The reusable workspace of the inverse-velocity loop (Pinocchio's Data): one per robot and control loop.
 
@@ -191,54 +575,74 @@ class Resolver:
         self.robot = robot
         self.structure = arm_structure(robot, task)
         self.rows = list(self.structure.task)
-        self._all_rows = self.rows == list(range(6))
         self.weights = np.ones(n) if weights is None else _per_joint(weights, robot, "weights")
-        self._unit_weights = bool(np.all(self.weights == 1.0))
-        self._d = 1.0 / np.sqrt(self.weights)
         self.damping = check_damping(damping)
         self.epsilon = positive(epsilon, "epsilon")
         self.lambda_max = positive(lambda_max, "lambda_max", allow_zero=True)
         self.limits = bool(limits)
         vmax = robot.velocity_limits if velocity_limits is None else _per_joint(velocity_limits, robot, "velocity_limits")
-        self._vmax = vmax * positive(velocity_scale, "velocity_scale", upper=1.0)
+        vmax = vmax * positive(velocity_scale, "velocity_scale", upper=1.0)
         margin = positive(position_margin, "position_margin", allow_zero=True)
-        self._position = np.array([robot.upper - margin, robot.lower + margin])  # (2, n): upper; lower
-        self._clip_low = np.array([np.zeros(n), -self._vmax])
-        self._clip_high = np.array([self._vmax, np.zeros(n)])
-        narrow = self._position[0] < self._position[1]
+        upper, lower = robot.upper - margin, robot.lower + margin
+        narrow = upper < lower
         if narrow.any():
             names = [robot.joint_names[i] for i in np.flatnonzero(narrow)]
             raise VelkinError(f"position_margin: {margin} leaves no range for joint(s) {names}")
         self.centring_gain = positive(centring_gain, "centring_gain", allow_zero=True)
         self.manipulability_gain = positive(manipulability_gain, "manipulability_gain", allow_zero=True)
         m, k = len(self.rows), min(len(self.rows), n)
-        # Workspace: everything the step writes, allocated once.
-        self._A = np.empty((m, n))
-        self._bounds_buffer = np.empty((2, n))
-        self._hi, self._lo = self._bounds_buffer
-        self._free, self._fixed, self._dfree, self._saturated, self._dirty = np.ones(n, bool), np.zeros(n), self._d.copy(), 0, False
-        self._tol_factor = max(m, n) * np.finfo(float).eps  # rank_tolerance
-        self._a, self._c = np.empty(n), np.zeros(n)
-        self._best_a, self._best_c, self._best_free = np.empty(n), np.empty(n), np.ones(n, bool)
-        self._eye = np.eye(n)
-        self.result = Result(np.zeros(n), np.zeros(6), 1.0, "ok", np.zeros(k), 0.0, np.zeros(n, bool))
+        # The workspace: everything a step reads and writes, allocated once (module constants name the rows).
+        self._vecs = vecs = np.zeros((_ROWS, max(n, 6)))
+        vecs[_D, :n] = 1.0 / np.sqrt(self.weights)
+        vecs[_UPPER, :n], vecs[_LOWER, :n], vecs[_VMAX, :n] = upper, lower, vmax
+        vecs[_LIMIT_LOWER, :n], vecs[_LIMIT_UPPER, :n] = robot.lower, robot.upper
+        lambda2 = 0.0 if isinstance(self.damping, str) else self.damping**2
+        vecs[_PARAMS, :4] = self.epsilon, self.lambda_max, lambda2, self.centring_gain
+        mode = {"auto": _AUTO, "none": _NONE}.get(self.damping, _FIXED) if isinstance(self.damping, str) else _FIXED
+        secondary = bool(self.centring_gain or self.manipulability_gain)
+        self._slots = self._frame_slots()
+        tip_link, tip_target = reference_target(robot)
+        header = [mode, self.limits, self.structure.rank, secondary, m, tip_link]
+        self._index = np.array(header + self.rows + [x for mode_link, _ in self._slots.values() for x in mode_link], dtype=np.int64)
+        targets = [target for _, target in self._slots.values()]
+        self._poses = np.zeros((n + 3 + len(targets), 3, 4))
+        self._poses[n + 2] = tip_target[:3]
+        for slot, target in enumerate(targets):
+            self._poses[n + 3 + slot] = target[:3]
+        self._slot = {name: slot for slot, name in enumerate(self._slots)}
+        self._mats = np.zeros((4, max(6, n), n))
+        self._flags = np.zeros((3, n), dtype=bool)
+        self.result = Result(vecs[_QDOT, :n], vecs[_TWIST, :6], 1.0, "ok", vecs[_SV, :k], 0.0, self._flags[_SATURATED])
+        vector = any_layout(np.zeros(n))
+        buffers = (self._poses, self._mats, vecs, self._index, self._flags)
+        self._step = specialization(resolve_step, robot.chain, vector, vector, numba.float64, numba.int64, *buffers)
+        self._jacobian = specialization(command_jacobian_into, robot.chain, vector, numba.int64, self._poses, self._index, self._mats[_J6, :6])
+
+    def _frame_slots(self):
+        """name -> ((mode, link), target 4x4) for every command frame: 'base' and the base link (base axes), 'tool'
+        and the tip (tool axes), every other named frame of the chain (its axes)."""
+        robot = self.robot
+        slots = {name: ((_FRAME_OTHER, link), offset) for name, (link, offset) in robot.frames.items()}
+        for name in (robot.tip, "tool"):
+            slots[name] = ((_FRAME_TOOL, robot.n), np.eye(4))
+        for name in (robot.base, "base"):
+            slots[name] = ((_FRAME_BASE, 0), np.eye(4))
+        return slots
 
     # -- frames -------------------------------------------------------------------------------------
 
     def _check_frame(self, frame):
         if frame not in ("base", "tool") and frame not in self.robot.frames:
             raise VelkinError(f"frame: {frame!r} is not 'base', 'tool' or a frame of {self.robot.name!r}: {sorted(self.robot.frames)}")
+        return self._slot[frame]
 
     def command_jacobian(self, q, frame="base"):
         """J (6, n): the tool origin's Jacobian in the command frame's axes, for one configuration."""
-        self._check_frame(frame)
-        if frame == "base" or frame == self.robot.base:
-            return jacobian(self.robot, q)
-        if frame == "tool" or frame == self.robot.tip:
-            return jacobian(self.robot, q, frame="tool")
-        R = fk(self.robot, q, frame)[:3, :3]
-        J = jacobian(self.robot, q)
-        return np.concatenate([R.T @ J[:3], R.T @ J[3:]])
+        q = self._check_q(q)
+        slot = self._check_frame(frame)
+        J6 = self._mats[_J6, :6]
+        self._jacobian(self.robot.chain, q, slot, self._poses, self._index, J6)
+        return J6.copy()
 
     def _frame_rotation(self, q, frame, T):
         """R_0F: the command frame's axes in the base frame (T: the tool pose)."""
@@ -252,10 +656,34 @@ class Resolver:
 
     def step(self, q, twist, dt, frame="base"):
         """Result (the workspace's) for configuration q (n,), twist (6,) in ``frame``, control period dt (s)."""
-        q = self._check_q(q)
-        xi = check_twist(twist)
-        dt = positive(dt, "dt")
-        return self._resolve(q, self.command_jacobian(q, frame), xi, dt)
+        slot = self._slot.get(frame) if isinstance(frame, str) else None
+        if not (
+            type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1
+            and type(twist) is np.ndarray and twist.dtype is _FLOAT and twist.ndim == 1
+            and type(dt) is float and slot is not None
+        ):  # the checked path: converts, or raises naming the field
+            q, twist, dt = self._check_q(q), check_twist(twist), positive(dt, "dt")
+            slot = self._check_frame(frame)
+        return self._resolve(q, twist, dt, slot)
+
+    def _resolve(self, q, xi, dt, slot):
+        """Run the compiled step and fill the Result; bad input (found by the kernel) raises VelkinError."""
+        if self.manipulability_gain:
+            self._manipulability_term(self._check_q(q))
+        status, scale, damping = self._step(self.robot.chain, q, xi, dt, slot, self._poses, self._mats, self._vecs, self._index, self._flags)
+        if status < 0:
+            self._check_q(q), check_twist(xi), positive(dt, "dt")  # raise the error that names the field
+            raise VelkinError(f"q, twist, dt: rejected by the resolver: {q!r}, {xi!r}, {dt!r}")
+        res = self.result
+        res.status, res.scale, res.damping = STATUSES[status], scale, damping
+        return res
+
+    def _manipulability_term(self, q):
+        """vecs[_MANIP] = k_m dw/dq (Yoshikawa 1985), of the base-frame task Jacobian: the kernel adds it to q_dot_0."""
+        robot = self.robot
+        dJ = jacobian_dot(robot, np.tile(q, (robot.n, 1)), np.eye(robot.n))[:, self.rows]
+        gradient = manipulability_gradient(jacobian(robot, q)[self.rows], dJ, self.structure.rank)
+        self._vecs[_MANIP, : robot.n] = self.manipulability_gain * gradient
 
     def track(self, q, pose, twist, dt, gain=CLIK_GAIN, frame="base"):
         """CLIK step: the desired tool pose T_d (4, 4, base frame) and its twist xi_d (6,) in ``frame``;
@@ -269,9 +697,9 @@ class Resolver:
         if K.shape != (6,) or not np.all(np.isfinite(K) & (K >= 0)):
             raise VelkinError(f"gain: expected a finite number >= 0 or 6 of them (1/s), got {gain!r}")
         self._check_frame(frame)
-        J, T = jacobian(self.robot, q, with_pose=True)
+        T = fk(self.robot, q)
         command = rotate_twist(self._frame_rotation(q, frame, T), xi) + K * pose_error(T, T_d)
-        return self._resolve(q, J, command, dt)
+        return self._resolve(q, command, dt, self._slot["base"])
 
     def acceleration(self, q, qdot, accel, frame="base"):
         """q_ddot (n,) = J^#(x_ddot - J_dot q_dot), x_ddot = d/dt of the twist's components in ``frame`` (base or tool),
@@ -282,153 +710,12 @@ class Resolver:
             raise VelkinError(f"frame: {frame!r} is not 'base' or 'tool' for accelerations")
         J = jacobian(self.robot, q, frame=frame)
         rhs = xdd - jacobian_dot(self.robot, q, qdot, frame=frame) @ qdot
-        A = J[self.rows] * self._d
-        U, s, Vt = np.linalg.svd(A, full_matrices=False)
-        g = damped_gains(s, self._lambda2(s), rank_tolerance(s, A.shape))
-        return self._d * (Vt.T @ (g * (U.T @ rhs[self.rows])))
+        out = np.empty(self.robot.n)
+        acceleration_into(J, rhs, self._vecs, self._index, self._mats, out)
+        return out
 
     def _check_q(self, q, field_name="q"):
         q = self.robot.check_q(q, field_name)
         if q.ndim != 1:
             raise VelkinError(f"{field_name}: expected one configuration ({self.robot.n},), got shape {q.shape}")
         return q
-
-    def _lambda2(self, s):
-        if self.damping == "auto":
-            return adaptive_damping(s[self.structure.rank - 1], self.epsilon, self.lambda_max)
-        return 0.0 if self.damping == "none" else self.damping**2
-
-    def _bounds(self, q, dt):
-        """hi, lo: |q_dot| <= v_max and q + q_dot dt inside [lower, upper] (margins applied); beyond a bound only
-        motion back is allowed: hi = clip((upper - q) / dt, 0, v_max), lo = clip((lower - q) / dt, -v_max, 0)."""
-        B = self._bounds_buffer
-        np.subtract(self._position, q, out=B)
-        B /= dt
-        np.maximum(B, self._clip_low, out=B)
-        np.minimum(B, self._clip_high, out=B)
-
-    def _solve_free(self, J, b, lambda2=None):
-        """Over the free joints (saturated columns zeroed): a = D A_f^# b, the part that scales with the task, and
-        c = fixed + D A_f^#(-J fixed), the rest (0 while nothing is saturated). Returns the SVD (U, s, Vt) of A_f
-        (V square: its last rows span the null space), lambda^2 (from this s unless given: the whole arm's damping
-        is kept while joints saturate) and the rank tolerance."""
-        d = self._dfree
-        plain = self._unit_weights and not self._saturated  # A = J: skip the scaling
-        A = J if plain else np.multiply(J, d, out=self._A)
-        U, s, Vt = np.linalg.svd(A)
-        k = s.size
-        if lambda2 is None:
-            lambda2 = self._lambda2(s)
-        tol = s[0] * self._tol_factor
-        DVG = Vt[:k].T * damped_gains(s, lambda2, tol)
-        if not plain:
-            DVG *= d[:, None]
-        Uk = U[:, :k]
-        np.matmul(DVG, Uk.T @ b, out=self._a)
-        if self._saturated:
-            np.matmul(DVG, Uk.T @ (J @ self._fixed), out=self._c)
-            np.subtract(self._fixed, self._c, out=self._c)
-        return U, s, Vt, lambda2, tol
-
-    def _saturate(self, j, value):
-        self._fixed[j] = value
-        self._free[j] = False
-        self._dfree[j] = 0.0
-        self._saturated += 1
-
-    def _resolve(self, q, J6, xi, dt):
-        """The step for the command-frame Jacobian J6 (6, n) and twist xi (6,) (module docstring)."""
-        res = self.result
-        J = J6 if self._all_rows else J6[self.rows]
-        b = xi if self._all_rows else xi[self.rows]
-        free, qdot = self._free, res.qdot
-        if self._dirty:  # reset what the previous step's limits changed
-            free.fill(True)
-            res.saturated.fill(False)
-            self._fixed.fill(0.0)
-            self._c.fill(0.0)
-            self._dfree[:] = self._d
-            self._saturated, self._dirty = 0, False
-        if self.limits:
-            self._bounds(q, dt)
-        U, s, Vt, lambda2, tol = self._solve_free(J, b)
-        res.singular_values[:] = s
-        res.damping = math.sqrt(lambda2)
-        scale, rank = 1.0, int(np.count_nonzero(s > tol))
-        np.copyto(qdot, self._a)
-        if self.limits and not self._within(qdot):
-            self._dirty = True
-            redundancy = self.robot.n - rank
-            if redundancy == 0:  # no joint can take over: scale by the factor of the most critical joint
-                scale = task_scaling_factor(self._a, self._c, self._lo, self._hi)[0]
-                self._hold(scale * self._a)
-            elif redundancy == 1 and np.isfinite(self._bounds_buffer).all():
-                scale, exact = max_task_scale(self._a, self._d * Vt[rank], self._lo, self._hi)
-                self._hold(exact)
-            else:
-                scale, (U, s, Vt, tol) = self._saturate_in_null_space(J, b, lambda2, rank)
-                rank = int(np.count_nonzero(s > tol))
-        if (self.centring_gain or self.manipulability_gain) and self.robot.n - self._saturated > rank:
-            self._add_secondary(q, Vt[:rank], qdot)
-        np.matmul(J6, qdot, out=res.achieved_twist)
-        if self._saturated:
-            np.logical_not(free, out=res.saturated)
-        res.scale = scale
-        res.status = "scaled" if scale < 1.0 else "limited" if self._saturated else "damped" if lambda2 > 0 else "ok"
-        return res
-
-    def _hold(self, qdot):
-        """Take q_dot (within the bounds) as the result; the joints at a bound count as saturated."""
-        out = self.result.qdot
-        np.clip(qdot, self._lo, self._hi, out=out)
-        self._free[:] = (out < self._hi - _FEASIBILITY_TOL) & (out > self._lo + _FEASIBILITY_TOL)
-        self._saturated = int(np.count_nonzero(~self._free))
-
-    def _saturate_in_null_space(self, J, b, lambda2, full_rank):
-        """SNS (Flacco, De Luca & Khatib 2012, Algorithm 1) for two or more redundant joints: saturate the most
-        critical joint and redistribute the task over the others until q_dot is within the bounds; if the free
-        joints lose the task's rank first, scale the task of the best saturation set seen. Leaves q_dot in
-        result.qdot; returns (scale, (U, s, Vt, tol) of the final free set)."""
-        qdot, free = self.result.qdot, self._free
-        best_scale = -1.0
-        for _ in range(self.robot.n):
-            factor, j = task_scaling_factor(self._a, self._c, self._lo, self._hi)
-            if factor > best_scale:
-                best_scale = factor
-                self._best_a[:], self._best_c[:], self._best_free[:] = self._a, self._c, free
-            self._saturate(j, self._hi[j] if qdot[j] > self._hi[j] else self._lo[j])
-            U, s, Vt, _, tol = self._solve_free(J, b, lambda2)
-            if np.count_nonzero(s > tol) < full_rank:
-                break  # the other joints cannot carry the task
-            np.add(self._a, self._c, out=qdot)
-            if self._within(qdot):
-                return 1.0, (U, s, Vt, tol)
-        free[:] = self._best_free
-        self._fixed *= ~free
-        np.multiply(self._d, free, out=self._dfree)
-        self._saturated = int(np.count_nonzero(~free))
-        np.multiply(self._best_a, best_scale, out=qdot)
-        qdot += self._best_c
-        np.minimum(qdot, self._hi, out=qdot)  # rounding only: the scaled set is feasible
-        np.maximum(qdot, self._lo, out=qdot)
-        if self.centring_gain or self.manipulability_gain:  # the null space of the best set, for the secondary
-            U, s, Vt, _, tol = self._solve_free(J, b, lambda2)
-        return best_scale, (U, s, Vt, tol)
-
-    def _within(self, qdot):
-        return not ((qdot > self._hi).any() or (qdot < self._lo).any())
-
-    def _add_secondary(self, q, Vr, qdot):
-        """qdot += beta D N z, z = D^-1 qdot_0 on the free joints, N = I - V_r^T V_r (exact null space of A_f),
-        beta in [0, 1] the largest that keeps the limits."""
-        robot = self.robot
-        q0 = np.zeros(robot.n)
-        if self.centring_gain:
-            q0 -= self.centring_gain * joint_limit_gradient(q, robot.lower, robot.upper)
-        if self.manipulability_gain:
-            dJ = jacobian_dot(robot, np.tile(q, (robot.n, 1)), self._eye)[:, self.rows]
-            q0 += self.manipulability_gain * manipulability_gradient(jacobian(robot, q)[self.rows], dJ, self.structure.rank)
-        z = q0 / self._d * self._free
-        secondary = self._d * (z - Vr.T @ (Vr @ z))
-        beta = task_scaling_factor(secondary, qdot, self._lo, self._hi)[0] if self.limits else 1.0
-        qdot += beta * secondary
