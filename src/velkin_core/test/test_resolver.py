@@ -1,10 +1,15 @@
-"""Inverse velocity: exactness, minimum norm, least squares, damping through singularities, SNS limits, CLIK."""
+"""Inverse velocity: exactness, minimum norm, least squares, damping through singularities, SNS limits, CLIK;
+the compiled step against the numpy resolver it replaced (oracle_resolver.py), and the Jacobi SVD against numpy."""
+
+import importlib.util
+import pathlib
 
 import numpy as np
 import pytest
 
 from velkin_core import VelkinError, fk, jacobian, load_robot
 from velkin_core.jdot import jacobian_dot
+from velkin_core.linalg import singular_values, svd_jacobi
 from velkin_core.resolver import (
     STATUSES,
     Resolver,
@@ -227,8 +232,9 @@ def test_full_twist_whenever_it_is_feasible():
         q = regular(robot, RNG)
         q_ref = RNG.choice([-0.97, 0.97], 7) * RNG.uniform(0.8, 1.0, 7) * robot.velocity_limits  # near the corners
         xi = jacobian(robot, q) @ q_ref
-        R._bounds(q, 0.01)
-        if np.any(q_ref > R._hi) or np.any(q_ref < R._lo):
+        hi = np.clip((robot.upper - q) / 0.01, 0.0, robot.velocity_limits)  # the step's bounds (no margin)
+        lo = np.clip((robot.lower - q) / 0.01, -robot.velocity_limits, 0.0)
+        if np.any(q_ref > hi) or np.any(q_ref < lo):
             continue  # q_ref would cross a position limit within dt
         res = R.step(q, xi, 0.01)
         assert res.scale == 1.0, res.status
@@ -452,3 +458,277 @@ def test_unknown_frame_is_named():
         R.track(np.zeros(6), np.ones((4, 4)), np.zeros(6), 0.01)
     with pytest.raises(VelkinError, match="gain"):
         R.track(np.zeros(6), np.eye(4), np.zeros(6), 0.01, gain=-1.0)
+
+
+# -- the compiled step against the numpy resolver it replaced ---------------------------------------------
+
+_spec = importlib.util.spec_from_file_location("oracle_resolver", pathlib.Path(__file__).with_name("oracle_resolver.py"))
+oracle = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(oracle)
+
+
+def assert_same_result(new, old, context, kappa=1.0):
+    """Equal to 1e-12 relative to the values' size, times the condition number kappa of the problem solved beyond 5
+    (two backward-stable SVDs agree to eps kappa, not better); the same status and saturated joints, except a joint
+    within rounding (1e-10) of its bound, which either may count as held (the 1e-12 test of ``_hold``)."""
+    for field in ("qdot", "achieved_twist"):
+        a, b = getattr(new, field), getattr(old, field)
+        tol = 1e-12 * (1 + np.abs(b).max()) * max(1.0, kappa / 5)
+        np.testing.assert_allclose(a, b, rtol=0, atol=tol, err_msg=f"{field} {context}")
+    s = old.singular_values
+    np.testing.assert_allclose(new.singular_values, s, rtol=0, atol=1e-14 * (1 + s[0]), err_msg=str(context))
+    assert abs(new.scale - old.scale) <= 1e-12 and abs(new.damping - old.damping) <= 1e-12, context
+    differ = new.saturated != old.saturated
+    if differ.any():
+        vmax = np.abs(old.qdot[differ])  # held joints sit at a velocity or position bound: compare with the other step
+        assert np.all(np.abs(new.qdot[differ] - old.qdot[differ]) <= 1e-10 * (1 + vmax)), context
+        assert {new.status, old.status} <= {"ok", "damped", "limited"} or new.status == old.status, context
+    else:
+        assert new.status == old.status, context
+
+
+def condition(old, J, lambda_):
+    """s_1 / max(s_r, lambda) of J (the task rows, weighted), r its numerical rank."""
+    s = np.linalg.svd(J, compute_uv=False)
+    r = max(1, int(np.count_nonzero(s > s[0] * max(J.shape) * np.finfo(float).eps)))
+    return s[0] / max(s[r - 1], lambda_, 1e-300)
+
+
+def comparable(old, q, xi, dt, frame, rng, perturb=True):
+    """kappa of the step of the numpy resolver at q (the larger of the whole arm's and the final free joints'
+    condition numbers), or None where that step is determined by LAPACK's rounding rather than by its input: where
+    (1) it moves by more than 1e-10 when q moves by 1e-13 (a near tie between two joints in the greedy SNS order, a
+    null-space term cut or not by the sign of a 1e-13 entry at a bound); (2) it saturated joints and the null vector
+    it used (one redundant joint) has entries of rounding size, 0 < |n_i| <= 1e-12 max |n| (it divided by them: the
+    compiled step counts them as 0, test_exact_singularity_at_a_limit_keeps_the_direction_of_the_scaled_twist);
+    (3) it saturated joints and the rank of the final free joints' A_f differs between LAPACK's and the Jacobi
+    singular values (a rank decided by rounding). No other SVD can reproduce those steps: they are not compared."""
+    res = old.step(q, xi, dt, frame)
+    J = old.command_jacobian(q, frame)[old.rows]
+    A = J * old._d
+    kappa = condition(old, A, res.damping)
+    if res.status in ("limited", "scaled"):
+        s, Vt = np.linalg.svd(A)[1:]
+        tol = s[0] * max(A.shape) * np.finfo(float).eps
+        rank = int(np.count_nonzero(s > tol))
+        if old.robot.n - rank == 1:
+            null = np.abs(old._d * Vt[rank])
+            if np.any((null > 0) & (null <= 1e-12 * null.max())):
+                return None
+        A_free = J * (old._d * old._free)
+        s_free, s_jacobi = np.linalg.svd(A_free, compute_uv=False), np.empty(min(A.shape))
+        singular_values(A_free, s_jacobi, np.empty(A.shape))
+        tol_free = s_free[0] * max(A.shape) * np.finfo(float).eps
+        if np.count_nonzero(s_free > tol_free) != np.count_nonzero(s_jacobi > tol_free):
+            return None
+        kappa = max(kappa, condition(old, A_free, res.damping))
+    if perturb and not continuous(old, q, xi, dt, frame, rng):
+        return None
+    return kappa
+
+
+def continuous(resolver, q, xi, dt, frame, rng):
+    """Whether the step moves by at most 1e-10 when q moves by 1e-13 (four tries)."""
+    expected = resolver.step(q, xi, dt, frame).qdot.copy()
+    for _ in range(4):
+        moved = resolver.step(q + 1e-13 * rng.normal(size=q.size), xi, dt, frame).qdot
+        if np.abs(moved - expected).max() > 1e-10 * (1 + np.abs(expected).max()):
+            return False
+    return True
+
+
+def compare_steps(new, old, q, xi, dt, frame, rng, context, perturb=True):
+    """True if compared (``comparable``, and the compiled step is continuous there too), after asserting that the two
+    steps agree."""
+    kappa = comparable(old, q, xi, dt, frame, rng, perturb)
+    if kappa is None or (perturb and not continuous(new, q, xi, dt, frame, rng)):
+        return False
+    assert_same_result(new.step(q, xi, dt, frame), old.step(q, xi, dt, frame), (*context, q.tolist(), xi.tolist(), dt), kappa)
+    return True
+
+
+def random_twist(rng):
+    return rng.normal(size=6) * rng.choice([0.05, 0.5, 5.0])  # small (ok), large (limits), huge (scaled)
+
+
+ORACLE_CASES = [
+    ("panda", {}),
+    ("panda", {"position_margin": 0.05, "velocity_scale": 0.5}),
+    ("panda", {"task": "vx,vy,vz,wx,wy"}),  # greedy SNS
+    ("panda", {"task": "vx,vy,vz,wz"}),
+    ("panda", {"weights": [1.0, 4.0, 1.0, 9.0, 1.0, 0.25, 1.0], "damping": 0.1}),
+    ("panda", {"centring_gain": 2.0, "manipulability_gain": 0.5}),
+    ("panda", {"centring_gain": 500.0, "task": "vx,vy,vz,wx,wy"}),
+    ("panda", {"damping": "none", "limits": False}),
+    ("ur5e", {}),
+    ("ur5e", {"damping": "none"}),
+    ("ur5e", {"epsilon": 0.2, "lambda_max": 0.1}),
+    ("puma560", {}),
+    ("stanford", {"weights": [1, 2, 1, 1, 3, 1]}),
+    ("planar2r", {}),
+    ("planar2r", {"task": "vx,vy,vz,wx,wy,wz"}),  # fewer joints than rows: least squares
+    ("planar3r", {"task": "vx,vy,wz", "centring_gain": 1.0}),
+    ("scara", {}),
+    ("elbow", {}),
+]
+
+
+@pytest.mark.parametrize("name, options", ORACLE_CASES)
+def test_step_equals_the_numpy_resolver(name, options):
+    robot = load_robot(name)
+    new, old = Resolver(robot, **options), oracle.Resolver(robot, **options)
+    rng = np.random.default_rng(sum(map(ord, name)))
+    frames = ["base", "tool", robot.base, robot.tip, *list(robot.frames)[1 : robot.n]]
+    statuses, compared = set(), 0
+    for trial in range(150):
+        q = rng.uniform(np.maximum(robot.lower, -3.0), np.minimum(robot.upper, 3.0))
+        if trial % 5 == 0:  # at a position limit: only motion back is allowed
+            k = rng.integers(robot.n)
+            q[k] = robot.upper[k] if np.isfinite(robot.upper[k]) else q[k]
+        xi, frame, dt = random_twist(rng), frames[trial % len(frames)], rng.choice([0.001, 0.01])
+        compared += compare_steps(new, old, q, xi, dt, frame, rng, (name, options, trial, frame))
+        statuses.add(new.result.status)
+    assert compared >= 120, compared  # the rare discontinuities of the old step aside, every step agrees
+    if options.get("limits", True) and np.isfinite(robot.velocity_limits).all():
+        assert {"ok", "damped"} & statuses and {"limited", "scaled"} & statuses  # the plain and the saturated paths
+
+
+SINGULAR = [
+    ("ur5e", [0.1, -1.0, 1.2, 0.2, 0.0, 0.3]),  # wrist
+    ("ur5e", [0.1, -1.0, 0.0, 0.2, 0.8, 0.3]),  # elbow stretched
+    ("panda", [0.0, 0.0, 0.0, -0.07, 0.0, 0.3, 0.0]),  # elbow nearly stretched (upper limit -0.0698)
+    ("stanford", [0.1, 0.5, 0.4, 0.2, 0.0, 0.3]),
+    ("planar2r", [0.4, 0.0]),
+]
+
+
+@pytest.mark.parametrize("name, q_singular", SINGULAR)
+@pytest.mark.parametrize("options", [{}, {"damping": "none"}, {"damping": 0.02}, {"task": "vx,vy,vz", "centring_gain": 1.0}])
+def test_step_equals_the_numpy_resolver_at_and_near_singularities(name, q_singular, options):
+    robot = load_robot(name)
+    if "task" in options and robot.n < 6:
+        options = {}
+    new, old = Resolver(robot, **options), oracle.Resolver(robot, **options)
+    rng = np.random.default_rng(7)
+    compared = 0
+    for offset in (0.0, 1e-9, 1e-6, 1e-3, 0.02):
+        q = np.array(q_singular) + offset * rng.normal(size=robot.n)
+        q = np.clip(q, robot.lower, robot.upper)
+        for xi in (random_twist(rng), 0.01 * random_twist(rng)):
+            if options.get("damping") == "none":  # the undamped inverse amplifies rounding by 1 / s_min^2
+                new_res, old_res = new.step(q, xi, 0.01), old.step(q, xi, 0.01)
+                if offset == 0:  # s_min below the rank tolerance in both: the same truncated pseudo-inverse
+                    compared += compare_steps(new, old, q, xi, 0.01, "base", rng, (name, options), perturb=False)
+                    continue
+                if old_res.status in ("ok", "damped"):  # saturated near a singularity undamped: ill-posed, not compared
+                    s_min = old_res.singular_values[-1]
+                    np.testing.assert_allclose(new_res.qdot, old_res.qdot, rtol=0, atol=1e-12 * np.abs(old_res.qdot).max() / min(1.0, s_min) ** 2)
+                    compared += 1
+                continue
+            compared += compare_steps(new, old, q, xi, 0.01, "base", rng, (name, options, offset))
+    assert compared >= 1
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_step_equals_the_numpy_resolver_on_random_chains(random_robot, seed):
+    """Random chains (prismatic and revolute, axes anywhere, 1-7 joints) with velocity limits: every step path."""
+    robot = random_robot(seed)
+    rng = np.random.default_rng(seed)
+    options = {"velocity_limits": rng.uniform(0.2, 2.0, robot.n), "centring_gain": float(rng.choice([0.0, 1.0]))}
+    new, old = Resolver(robot, **options), oracle.Resolver(robot, **options)
+    compared = 0
+    for trial in range(40):
+        q, xi, frame = rng.uniform(-2.0, 2.0, robot.n), random_twist(rng), "tool" if trial % 2 else "base"
+        compared += compare_steps(new, old, q, xi, 0.01, frame, rng, (seed, trial))
+    assert compared >= 10  # chains with fewer than six joints are all exactly rank-deficient: often case (2)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5e", "planar3r"])
+def test_track_acceleration_and_command_jacobian_equal_the_numpy_resolver(name):
+    robot = load_robot(name)
+    new, old = Resolver(robot), oracle.Resolver(robot)
+    rng = np.random.default_rng(5)
+    for frame in ("base", "tool", list(robot.frames)[2]):
+        q = regular(robot, rng, sigma=0.01) if robot.n >= 6 else rng.uniform(0.3, 1.2, robot.n)
+        np.testing.assert_allclose(new.command_jacobian(q, frame), old.command_jacobian(q, frame), rtol=0, atol=1e-14)
+        pose, xi = fk(robot, q + 0.01), random_twist(rng)
+        assert_same_result(new.track(q, pose, xi, 0.01, frame=frame), old.track(q, pose, xi, 0.01, frame=frame), frame)
+        if frame != "base" and frame != "tool":
+            continue
+        qd, xdd = rng.normal(size=robot.n), rng.normal(size=6)
+        expected = old.acceleration(q, qd, xdd, frame)
+        np.testing.assert_allclose(new.acceleration(q, qd, xdd, frame), expected, rtol=0, atol=1e-12 * (1 + np.abs(expected).max()))
+
+
+def test_exact_singularity_at_a_limit_keeps_the_direction_of_the_scaled_twist():
+    """UR5e stretched (q3 = 2 pi: rank 5, one null direction) with joint 3 at its upper limit: the twist is scaled and
+    its direction kept. (The numpy resolver divided by the ~1e-17 entries of LAPACK's null vector here and its clip
+    then turned the achieved twist away from the command.)"""
+    robot = load_robot("ur5e")
+    R = Resolver(robot)
+    q = np.array([-2.72552629, 2.62943018, 2 * PI, 1.36251867, -2.98143935, -0.31634475])
+    xi = np.array([-0.13126927, 4.40527839, 1.34507664, 2.73628595, -2.2167089, 1.5021138])
+    res = R.step(q, xi, 0.01)
+    assert res.status == "scaled" and 0 < res.scale < 1 and res.singular_values[-1] < 1e-15
+    J = jacobian(robot, q)
+    U = np.linalg.svd(J)[0][:, :5]  # the directions the arm has: there the damped step keeps the scaled command
+    reference = Resolver(robot, limits=False).step(q, res.scale * xi, 0.01).achieved_twist.copy()
+    np.testing.assert_allclose(U.T @ res.achieved_twist, U.T @ reference, atol=1e-9)
+    assert np.all(res.qdot <= robot.velocity_limits) and q[2] + res.qdot[2] * 0.01 <= robot.upper[2] + 1e-12
+
+
+def test_a_step_allocates_nothing_and_reuses_its_result():
+    """The Result is the workspace's: the same arrays every step, overwritten in place."""
+    robot = load_robot("panda")
+    R = Resolver(robot, centring_gain=1.0)
+    q, xi = regular(robot, RNG), np.array([1.5, -1.0, 0.5, 2.5, 1.0, -2.0])
+    first = R.step(q, xi, 0.01)
+    arrays = (first.qdot, first.achieved_twist, first.singular_values, first.saturated)
+    second = R.step(q, 0.01 * xi, 0.01)
+    assert second is first and all(a is b for a, b in zip(arrays, (second.qdot, second.achieved_twist, second.singular_values, second.saturated)))
+
+
+# -- the Jacobi SVD ------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("shape", [(6, 7), (6, 6), (5, 7), (3, 7), (6, 2), (6, 1), (1, 6), (2, 2), (7, 7), (4, 9)])
+@pytest.mark.parametrize("rank_drop", [0, 1, 2])
+def test_svd_jacobi_against_numpy(shape, rank_drop):
+    """A V = W = U diag(s), V orthogonal, s descending and equal to LAPACK's; rank-deficient matrices give s = 0
+    to working precision (relative to s_1), where the rank decisions need it."""
+    rng = np.random.default_rng(shape[0] * 10 + shape[1] + 100 * rank_drop)
+    m, n = shape
+    k = min(m, n)
+    for _ in range(20):
+        A = rng.normal(size=shape) * rng.choice([1e-3, 1.0, 1e3])
+        if rank_drop and k > rank_drop:
+            U, s, Vt = np.linalg.svd(A, full_matrices=False)
+            s[k - rank_drop :] = 0.0
+            A = (U * s) @ Vt
+        W, s, V = np.empty((m, n)), np.empty(n), np.empty((n, n))
+        svd_jacobi(A, W, s, V)
+        reference = np.linalg.svd(A, compute_uv=False)
+        scale = reference[0]
+        np.testing.assert_allclose(s[:k], reference, rtol=0, atol=1e-14 * scale)
+        assert np.all(np.diff(s) <= 0) and np.all(s[k:] <= 1e-14 * scale)
+        np.testing.assert_allclose(V.T @ V, np.eye(n), atol=1e-14)
+        np.testing.assert_allclose(A @ V, W, atol=1e-14 * scale)
+        np.testing.assert_allclose(np.linalg.norm(W, axis=0), s, atol=1e-14 * scale)
+        G = W.T @ W  # the columns of W are orthogonal
+        np.testing.assert_allclose(G - np.diag(np.diag(G)), 0.0, atol=1e-14 * scale**2)
+        if rank_drop and k > rank_drop:
+            assert np.all(s[k - rank_drop :] <= 2 * n * np.finfo(float).eps * scale)  # below the rank tolerance
+        only = np.empty(k)
+        singular_values(A, only, np.empty((m, n)))
+        np.testing.assert_allclose(only, reference, rtol=0, atol=1e-14 * scale)
+
+
+def test_svd_jacobi_of_zero_and_of_a_jacobian_at_a_singularity():
+    W, s, V = np.empty((6, 7)), np.empty(7), np.empty((7, 7))
+    svd_jacobi(np.zeros((6, 7)), W, s, V)
+    assert np.all(s == 0.0) and np.all(W == 0.0) and np.allclose(V, np.eye(7))
+    J = jacobian(load_robot("ur5e"), np.array([0.1, -1.0, 1.2, 0.2, 0.0, 0.3]))  # wrist singular: s_6 = 0
+    W, s, V = np.empty((6, 6)), np.empty(6), np.empty((6, 6))
+    svd_jacobi(J, W, s, V)
+    assert s[5] < 6 * np.finfo(float).eps * s[0]
+    np.testing.assert_allclose(J @ V[:, 5], 0.0, atol=1e-15)  # the lost joint motion

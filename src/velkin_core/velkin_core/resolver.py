@@ -19,7 +19,9 @@ the joint weights, D = W^-1/2 and A = J D = U S V^T (one SVD, also the analysis)
   the others; only when no such set keeps the task feasible is it scaled down, keeping its direction.
   Without redundancy that is the scaling factor of the most critical joint; with one redundant joint
   (7 joints, a 6-row task) the exact answer of SNS's linear program (``max_task_scale``: the full twist
-  whenever one is feasible, else the largest scale); with more, Flacco's greedy Algorithm 1 (saturate
+  whenever one is feasible, else the largest scale; entries of the null direction below 1e-12 of its
+  largest are rounding noise of the SVD and count as 0, else 1 / noise would steer the solution at an
+  exact singularity and break the task's direction); with more, Flacco's greedy Algorithm 1 (saturate
   the most critical joint, re-solve), which in rare cases scales a twist another saturation order
   would have achieved.
 - Secondary objective in the exact null space of the final task Jacobian, N = I - V_r V_r^T, so it
@@ -64,6 +66,7 @@ DAMPING_EPSILON = 0.05
 DAMPING_LAMBDA_MAX = 0.05
 CLIK_GAIN = 10.0
 _FEASIBILITY_TOL = 1e-12
+_NULL_NOISE = 1e-12  # null-direction entries below this fraction of its largest are rounding noise
 _EPS = float(np.finfo(float).eps)
 _OK, _DAMPED, _LIMITED, _SCALED, _BAD_INPUT = 0, 1, 2, 3, -1
 _AUTO, _NONE, _FIXED = 0, 1, 2  # damping modes
@@ -452,8 +455,13 @@ def resolve_step(chain, q, xi, dt, frame, poses, mats, vecs, index, flags):
             saturated = _hold(qdot, lo, hi, qdot, free)
         elif redundancy == 1 and _finite(hi) and _finite(lo):
             null = vecs[_SECONDARY, :n]  # D v_r, the one null-space direction
+            largest = 0.0
             for i in range(n):
                 null[i] = vecs[_D, i] * mats[_VM, i, rank]
+                largest = max(largest, abs(null[i]))
+            for i in range(n):  # rounding noise, not motion: a joint the direction does not move (see max_task_scale)
+                if abs(null[i]) <= _NULL_NOISE * largest:
+                    null[i] = 0.0
             scale = max_task_scale_into(a, null, lo, hi, qdot)
             saturated = _hold(qdot, lo, hi, qdot, free)
         else:
