@@ -26,6 +26,13 @@ def warm_up(robot=None):
         jacobian(robot, Q, frame)
     KinematicsWorkspace(robot).pose(q)
     fk(robot, q), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
+    # resolver: the fused step (compiled when a Resolver is made), the acceleration solve, the public helpers
+    from .resolver import Resolver, joint_limit_gradient, max_task_scale, task_scaling_factor
+
+    resolver = Resolver(robot)
+    resolver.step(q, np.zeros(6), 0.01), resolver.acceleration(q, q, np.zeros(6))
+    ones = np.ones(robot.n)
+    joint_limit_gradient(q, -ones, ones), task_scaling_factor(ones, q, -ones, ones), max_task_scale(ones, ones, -ones, ones)
     return time.perf_counter() - start
 
 
