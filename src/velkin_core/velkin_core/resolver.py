@@ -84,8 +84,8 @@ _MODE, _LIMITS, _RANK, _SECONDARY_ON, _M, _TIP_LINK = range(6)
 _HEADER = 6
 # ``flags`` (3, n) bool: Result.saturated, the free joints, the best free set of the greedy SNS.
 _SATURATED, _FREE, _BEST_FREE = range(3)
-# ``poses`` (n + 3 + frames, 3, 4): link poses 0..n-1, the tool pose n, the command frame's pose n + 1,
-# the tool's target n + 2 (tip link -> tool), then each command frame slot's target.
+# ``poses`` (n + 3 + frames, 3, 4): link poses 0..n-1, the tool pose n, the tool's target n + 1 (tip link -> tool;
+# chain.jacobian_into's layout), the command frame's pose n + 2, then each command frame slot's target.
 
 
 @kernel
@@ -380,10 +380,10 @@ def command_jacobian_into(chain, q, frame, poses, index, J6):
     slot = _HEADER + index[_M] + 2 * frame
     mode, link = index[slot], index[slot + 1]
     code = TOOL if mode == _FRAME_TOOL else BASE
-    if not jacobian_into(chain, q, index[_TIP_LINK], poses[n + 2], code, poses, J6):
+    if not jacobian_into(chain, q, index[_TIP_LINK], code, poses, J6):
         return False
     if mode == _FRAME_OTHER:
-        R = poses[n + 1]
+        R = poses[n + 2]
         reference_pose_into(poses, link, poses[n + 3 + frame], R)
         for c in range(n):
             for h in (0, 3):
@@ -614,7 +614,7 @@ class Resolver:
         self._index = np.array(header + self.rows + [x for mode_link, _ in self._slots.values() for x in mode_link], dtype=np.int64)
         targets = [target for _, target in self._slots.values()]
         self._poses = np.zeros((n + 3 + len(targets), 3, 4))
-        self._poses[n + 2] = tip_target[:3]
+        self._poses[n + 1] = tip_target[:3]
         for slot, target in enumerate(targets):
             self._poses[n + 3 + slot] = target[:3]
         self._slot = {name: slot for slot, name in enumerate(self._slots)}

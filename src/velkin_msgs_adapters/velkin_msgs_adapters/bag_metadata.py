@@ -5,7 +5,9 @@ yaml.hpp). MCAP chunk compression is internal to the storage file, so compressio
 compression_mode stay empty, as rosbag2 writes them for MCAP's own compression.
 """
 
+import glob
 import os
+import re
 from dataclasses import dataclass
 
 import yaml
@@ -97,6 +99,13 @@ def dump(information):
     return yaml_text({"rosbag2_bagfile_information": information})
 
 
+def serialized_metadata(information):
+    """The ``serialized_metadata`` of an MCAP file's ``rosbag2`` Metadata record: the bag information
+    mapping itself (text starting ``version: 9``), as rosbag2_storage_mcap writes it and its reader
+    expects (it reads ``node["version"]``)."""
+    return yaml_text(information)
+
+
 def write(directory, information):
     """Write ``directory/metadata.yaml`` atomically (a temporary file renamed over it)."""
     path = os.path.join(directory, FILE_NAME)
@@ -107,7 +116,9 @@ def write(directory, information):
 
 
 def storage_files(directory):
-    """Paths of the storage files a bag directory's metadata.yaml lists (must exist and be MCAP)."""
+    """(paths of the storage files a bag directory's metadata.yaml lists, which must exist and be
+    MCAP; compression mode: '' for none or MCAP chunk compression, 'file' or 'message' for
+    rosbag2's zstd compression of whole files or of each message)."""
     path = os.path.join(directory, FILE_NAME)
     try:
         with open(path, encoding="utf-8") as f:
@@ -122,9 +133,12 @@ def storage_files(directory):
             raise BagError(f"missing field {key!r}", file=path)
     if info["storage_identifier"] != STORAGE_IDENTIFIER:
         raise BagError(f"storage_identifier is {info['storage_identifier']!r}; only 'mcap' bags are supported", file=path)
-    if info.get("compression_mode") not in (None, "", "none", "NONE"):
-        raise BagError(f"compression_mode {info['compression_mode']!r} (whole-file or per-message) is not supported; "
-                       "MCAP chunk compression is", file=path)
+    mode = str(info.get("compression_mode") or "").lower()
+    mode = "" if mode == "none" else mode
+    if mode not in ("", "file", "message"):
+        raise BagError(f"compression_mode {info['compression_mode']!r}: expected '', 'file' or 'message'", file=path)
+    if mode and info.get("compression_format") != "zstd":
+        raise BagError(f"compression_format {info.get('compression_format')!r}: only 'zstd' is supported", file=path)
     files = []
     for rel in info["relative_file_paths"]:
         candidates = [os.path.join(directory, rel), os.path.join(directory, os.path.basename(rel))]
@@ -132,4 +146,23 @@ def storage_files(directory):
         if found is None:
             raise BagError(f"listed storage file {rel!r} does not exist", file=path)
         files.append(found)
+    return files, mode
+
+
+def storage_file_order(path):
+    """Sort key of a bag's storage files: the split index of ``<name>_<k>.mcap``, then the name."""
+    m = re.search(r"_(\d+)\.mcap$", path)
+    return (int(m.group(1)) if m else -1, path)
+
+
+def mcap_files(path):
+    """The .mcap files of a bag directory in split order (whatever metadata.yaml says), or [path]."""
+    path = os.fspath(path)
+    if os.path.isfile(path):
+        return [path]
+    if not os.path.isdir(path):
+        raise BagError("no such bag directory or file", file=path)
+    files = sorted(glob.glob(os.path.join(glob.escape(path), "*.mcap")), key=storage_file_order)
+    if not files:
+        raise BagError("neither metadata.yaml nor any .mcap file in the directory", file=path)
     return files

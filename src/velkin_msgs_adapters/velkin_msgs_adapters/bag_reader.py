@@ -10,9 +10,7 @@ file, topic and offset.
 into numpy arrays (joint_state_fast), for analyses of long recordings.
 """
 
-import glob
 import os
-import re
 from typing import NamedTuple
 
 import numpy as np
@@ -22,8 +20,10 @@ from . import bag_metadata
 from .bag_errors import BagError
 from .cdr_decode import decoder
 from .cdr_types import CdrError
+from .embedded_types import schema_decoder
 from .joint_state_fast import decode_joint_states
-from .mcap_file_reader import McapFile, Skipped
+from .compression import decompress_message
+from .mcap_file_reader import Block, McapFile, Skipped
 from .mcap_schema import MESSAGE_ENCODING, message_class
 from .time import NS_PER_S
 
@@ -45,11 +45,6 @@ def _where(block, k):
     return block.origin
 
 
-def _split_index(path):
-    m = re.search(r"_(\d+)\.mcap$", path)
-    return (int(m.group(1)) if m else -1, path)
-
-
 class BagReader:
     """Open a bag: ``topics`` (name -> TopicInfo(type, count)), ``start_ns``/``end_ns`` (log times,
     None for an empty bag), ``message_count``, ``recovered`` (Recovery per scanned file), and
@@ -59,7 +54,9 @@ class BagReader:
         self.path = os.fspath(path)
         self._files = []
         try:
-            for f in self._storage_files():
+            files, mode = self._storage_files()
+            self._compressed_messages = mode == "message"  # rosbag2's per-message zstd
+            for f in files:
                 self._files.append(McapFile(f))
         except BaseException:
             self.close()
@@ -78,19 +75,25 @@ class BagReader:
         self.start_ns = min((s.start for s in with_messages), default=None)
         self.end_ns = max((s.end for s in with_messages), default=None)
         self.message_count = sum(s.message_count for s in with_messages)
+        empty = [r for r in self.recovered if not r.complete and not r.messages]
+        if not self.message_count and empty:
+            self.close()
+            raise BagError(f"no complete chunk before byte {empty[0].file_bytes} of {empty[0].file} "
+                           f"(nothing is recoverable; the scan stopped: {empty[0].stopped_by})", file=self.path)
         self._decoders = {}
 
     def _storage_files(self):
-        if os.path.isfile(self.path):
-            return [self.path]
-        if not os.path.isdir(self.path):
-            raise BagError("no such bag directory or file", file=self.path)
-        if os.path.isfile(os.path.join(self.path, bag_metadata.FILE_NAME)):
+        """(storage files, compression mode of metadata.yaml: '', 'file' or 'message')."""
+        if os.path.isdir(self.path) and os.path.isfile(os.path.join(self.path, bag_metadata.FILE_NAME)):
             return bag_metadata.storage_files(self.path)
-        files = sorted(glob.glob(os.path.join(glob.escape(self.path), "*.mcap")), key=_split_index)
-        if not files:
-            raise BagError("neither metadata.yaml nor any .mcap file in the directory", file=self.path)
-        return files  # a recording that was not closed: no metadata.yaml yet
+        # a file, or a recording that was not closed (no metadata.yaml)
+        return bag_metadata.mcap_files(self.path), ""
+
+    @property
+    def files(self):
+        """The open storage files (McapFile: path, size, profile, library, schemas, channels,
+        statistics, recovery), in order."""
+        return list(self._files)
 
     def close(self):
         for f in self._files:
@@ -124,7 +127,28 @@ class BagReader:
             if ids is not None and not ids:
                 continue
             for block in f.blocks(ids, start_ns, end_ns, skip_errors, self.skipped.append):
-                yield f, block
+                yield f, (self._decompressed(f, block, skip_errors) if self._compressed_messages else block)
+
+    def _decompressed(self, f, block, skip_errors):
+        """The block with each payload zstd-decompressed (rosbag2's per-message compression)."""
+        out = Block(bytearray(), block.origin, block.in_chunk)
+        for k, (s, e) in enumerate(zip(block.starts, block.ends)):
+            try:
+                payload = decompress_message(block.buf[s:e])
+            except ValueError as err:
+                error = BagError(str(err), file=f.path, offset=_where(block, k))
+                if not skip_errors:
+                    raise error from None
+                self.skipped.append(Skipped(f.path, error.offset, None, 1, error.what))
+                continue
+            out.channels.append(block.channels[k])
+            out.times.append(block.times[k])
+            out.records.append(block.records[k])
+            out.starts.append(len(out.buf))
+            out.buf += payload
+            out.ends.append(len(out.buf))
+        out.buf = bytes(out.buf)
+        return out
 
     def _channel(self, f, block, k, skip_errors):
         """The Channel of message k, or None after recording a skip."""
@@ -162,11 +186,20 @@ class BagReader:
                     result = decoder(message_class(schema.name))
                 except VelkinError as e:
                     result = str(e)
+                    if schema.encoding == "ros2msg":  # not installed: decode from the embedded text
+                        try:
+                            result = schema_decoder(schema.name, schema.data.decode("utf-8", "replace"))
+                        except VelkinError as e2:
+                            result = f"{e}, and {e2}"
             self._decoders[key] = result if callable(result) else BagError(result, file=f.path, topic=channel.topic)
         return self._decoders[key]
 
     def messages(self, topics=None, start_ns=None, end_ns=None, skip_errors=False):
-        """Yield (topic, log time ns, rclpy message) in file order; start_ns <= log time < end_ns."""
+        """Yield (topic, log time ns, message) in file order; start_ns <= log time < end_ns.
+
+        Messages are rclpy messages; those of types not installed are decoded from the schema the
+        file embeds, into rosbags message dataclasses (same field names).
+        """
         undecodable = {}
         for f, block in self._blocks(topics, start_ns, end_ns, skip_errors):
             buf = block.buf

@@ -17,6 +17,7 @@ next indexed chunk.
 
 import bisect
 import os
+import tempfile
 import zlib
 from dataclasses import dataclass, field
 
@@ -24,12 +25,13 @@ import numpy as np
 
 from . import mcap_records as rec
 from .bag_errors import BagError
-from .compression import decompress
+from .compression import decompress, decompress_file
 from .mcap_records import MAGIC, MESSAGE_FIELDS, RECORD_HEADER, McapFormatError, Op
 
 _MESSAGE_PREFIX = MESSAGE_FIELDS.size  # channel_id, sequence, log_time, publish_time
 _CHUNK_HEAD = rec.CHUNK_FIELDS.size + 4  # fixed fields and the compression string's length
 _NO_FOOTER = "no footer (file truncated or still being written)"
+ZSTD_FILE_SUFFIX = ".mcap.zstd"  # a storage file compressed whole (rosbag2's compression_mode 'file')
 
 
 @dataclass
@@ -103,6 +105,14 @@ class McapFile:
         except OSError as e:
             raise BagError(f"cannot open: {e.strerror}", file=self.path) from None
         try:
+            if self.path.endswith(ZSTD_FILE_SUFFIX):  # rosbag2's file compression: read a decompressed copy
+                compressed, self._f = self._f, tempfile.TemporaryFile()
+                try:
+                    decompress_file(compressed, self._f)
+                except ValueError as e:
+                    raise BagError(str(e), file=self.path) from None
+                finally:
+                    compressed.close()
             self._open()
         except BaseException:
             self._f.close()
@@ -206,7 +216,27 @@ class McapFile:
         for ci in indexes:
             offsets = ci.message_index_offsets
             self._chunks[ci.offset] = _ChunkInfo(ci.offset + ci.length, set(offsets) or None, offsets)
+        if self._unregistered():  # rosbag2's noRepeatedChannels / noRepeatedSchemas: only in the chunks
+            if not self._chunks:
+                self._find_chunks()
+            self._register_from_chunks()
         return ""
+
+    def _find_chunks(self):
+        """Note the chunks of the data section (no chunk indexes), reading record headers only."""
+        pos = self.data_start
+        try:
+            while pos < self.data_end:
+                op, length, end = self._extent(pos, self.data_end)
+                if op == Op.DATA_END:
+                    return
+                if op == Op.CHUNK:
+                    self._chunks[pos] = _ChunkInfo(end, None, {})
+                elif op in (Op.SCHEMA, Op.CHANNEL):
+                    self._register(op, self._read(pos + RECORD_HEADER.size, length))
+                pos = end
+        except (_Corrupt, McapFormatError):
+            return  # blocks() reports it when it gets there
 
     # --- scan ------------------------------------------------------------------------------------
 
@@ -242,17 +272,25 @@ class McapFile:
                 stopped_by = f"{e} at offset {pos}"
                 break
             pos = end
-        if any(c not in self.channels for c in counts):
+        if self._unregistered():
             self._register_from_chunks()
         st.message_count = sum(counts.values())
         st.start, st.end = lo or 0, hi or 0
         self.data_end = pos
         self.recovery = Recovery(self.path, reason, st.message_count, pos, self.size, complete, stopped_by)
 
+    def _unregistered(self):
+        """Whether a channel with messages, or the schema of a known channel, has no record yet."""
+        return (any(c not in self.channels for c in self.statistics.channel_message_counts)
+                or any(c.schema_id and c.schema_id not in self.schemas for c in self.channels.values()))
+
     def _register_from_chunks(self):
-        """Walk every chunk for Schema/Channel records (some writers put a channel's record in a
-        chunk that holds none of its messages, which message-index counting does not open)."""
-        for offset, info in self._chunks.items():
+        """Walk chunks for Schema/Channel records until every channel with messages and its schema
+        is known (writers may put a channel's record only in a chunk, even one that holds none of
+        its messages, which message-index counting does not open)."""
+        for offset, info in sorted(self._chunks.items()):
+            if not self._unregistered():
+                return
             try:
                 for _ in self._chunk_messages(offset, self._chunk_header(offset, info.end - offset - RECORD_HEADER.size)):
                     pass
