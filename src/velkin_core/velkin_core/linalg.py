@@ -18,8 +18,7 @@ sweeps converge quadratically, 4-7 sweeps for a 6 x 7 Jacobian. A column shorter
 zero to working precision and is no longer rotated (else a null column of a wide A would be
 rotated on until it underflows).
 
-Every function writes into caller-owned buffers and allocates nothing; W may be A itself when A may
-be overwritten. For m < n the last n - m columns of W are (numerically) zero and the matching
+Every function writes into caller-owned buffers and allocates nothing. For m < n the last n - m columns of W are (numerically) zero and the matching
 columns of V span the null space of A.
 """
 
@@ -168,10 +167,38 @@ def _column_norms_sorted(W, s, V, accumulate):
 
 
 @kernel
+def _row_order(A, order):
+    """order[j] = k_j (as a float): swapping rows j and k_j for j = 0..m-1 sorts A's rows by decreasing norm
+    (a selection sort; order (>= m) holds the squared norms of the rows not yet placed while it runs)."""
+    m, n = A.shape
+    for i in range(m):
+        x = 0.0
+        for c in range(n):
+            x += A[i, c] * A[i, c]
+        order[i] = x
+    for j in range(m):
+        k = j
+        for i in range(j + 1, m):
+            if order[i] > order[k]:
+                k = i
+        order[k] = order[j]  # the norm of the row now at k; position j is placed
+        order[j] = k
+
+
+@kernel
+def _swap_rows(W, j, k):
+    if j != k:
+        for c in range(W.shape[1]):
+            W[j, c], W[k, c] = W[k, c], W[j, c]
+
+
+@kernel
 def _precondition(A, W, s, V, accumulate):
-    """W = A, reduced for Jacobi: for m <= n the LQ factor [L 0] (V = the orthogonal factor when accumulating:
-    Jacobi on the m columns of L converges in fewer sweeps than on A's n, Drmac & Veselic 2008), for m > n A
-    itself (V = I). Returns the number of columns left to orthogonalise. s (>= m) is scratch."""
+    """W = P A, reduced for Jacobi. For m <= n: P sorts the rows by decreasing norm and W becomes the LQ factor
+    [L 0] of P A (V = the orthogonal factor when accumulating): Jacobi on the m columns of L converges in fewer
+    sweeps than on A's n columns, the more so with the rows ordered (the row-pivoted QR of A^T preconditioning of
+    Drmac & Veselic 2008). For m > n, W = A (V = I). Returns the number of columns left to orthogonalise.
+    s (>= m) is scratch."""
     m, n = A.shape
     for i in range(m):
         for j in range(n):
@@ -182,6 +209,9 @@ def _precondition(A, W, s, V, accumulate):
                 for j in range(n):
                     V[i, j] = 1.0 if i == j else 0.0
         return n
+    _row_order(A, s)
+    for j in range(m):
+        _swap_rows(W, j, int(s[j]))
     lq_householder(W, s)
     if accumulate:
         _lq_basis(W, s, V)
@@ -194,22 +224,28 @@ def _precondition(A, W, s, V, accumulate):
 
 @kernel
 def svd_jacobi(A, W, s, V):
-    """A (m, n) = U diag(s) V^T by one-sided Jacobi (module docstring); A is read only (unless W is A).
+    """A (m, n) = U diag(s) V^T by one-sided Jacobi (module docstring); A is read only and must not be W.
 
     Writes W (m, n) = A V = U diag(s) (column j is s_j u_j: divide by s_j for the unit left singular
     vector), s (n,) the column norms of W in descending order (the singular values; for m < n the last
     n - m are 0) and V (n, n) orthogonal, the right singular vectors (for m < n its last n - m columns
     span the null space of A). Returns the number of sweeps.
     """
+    m, n = A.shape
     cols = _precondition(A, W, s, V, True)
     sweeps = jacobi_orthogonalize(W, cols, V, True)
+    if m <= n:  # W = P A V: undo the row order (recomputed from A, the swaps in reverse)
+        _row_order(A, s)
+        for j in range(m - 1, -1, -1):
+            _swap_rows(W, j, int(s[j]))
     _column_norms_sorted(W, s, V, True)
     return sweeps
 
 
 @kernel
 def singular_values(A, s, W):
-    """The min(m, n) singular values of A (m, n) into s, descending; W (m, n) is scratch (may be A itself).
+    """The min(m, n) singular values of A (m, n) into s, descending; W (m, n) is scratch (may be A itself: the
+    row order is not undone, singular values do not depend on it).
 
     The same one-sided Jacobi as ``svd_jacobi`` without accumulating V (cheaper); returns the sweeps.
     """

@@ -77,8 +77,8 @@ _D, _DFREE, _UPPER, _LOWER, _VMAX, _HI, _LO, _A, _C, _FIXED_Q, _BEST_A, _BEST_C 
 _QDOT, _TWIST, _SV, _S, _B, _W, _JF, _MANIP, _SECONDARY, _LIMIT_LOWER, _LIMIT_UPPER, _PARAMS = range(12, 24)
 _ROWS = 24
 _EPSILON, _LAMBDA_MAX, _LAMBDA2_FIXED, _CENTRING = range(4)  # in vecs[_PARAMS]
-# ``mats`` (4, max(6, n), n): the command-frame Jacobian J6, its task rows J, W = A V and V.
-_J6, _JT, _WM, _VM = range(4)
+# ``mats`` (5, max(6, n), n): the command-frame Jacobian J6, its task rows J, A = J D_f, W = A V and V.
+_J6, _JT, _AM, _WM, _VM = range(5)
 # ``index`` (int64): a header, then the task rows, then (mode, link) per command frame slot.
 _MODE, _LIMITS, _RANK, _SECONDARY_ON, _M, _TIP_LINK = range(6)
 _HEADER = 6
@@ -248,11 +248,11 @@ def _solve_free(J, b, saturated, lambda2, vecs, index, mats):
     arm's damping is kept while joints saturate) and the rank tolerance s_1 max(m, n) eps."""
     m, n = J.shape
     k = min(m, n)
-    d, W, V, s = vecs[_DFREE], mats[_WM, :m], mats[_VM, :n], vecs[_S]
+    d, A, W, V, s = vecs[_DFREE], mats[_AM, :m], mats[_WM, :m], mats[_VM, :n], vecs[_S]
     for i in range(m):
         for j in range(n):
-            W[i, j] = J[i, j] * d[j]
-    svd_jacobi(W, W, s, V)
+            A[i, j] = J[i, j] * d[j]
+    svd_jacobi(A, W, s, V)
     if lambda2 < 0.0:
         lambda2 = _lambda2(s, vecs, index)
     tol = s[0] * max(m, n) * _EPS
@@ -618,7 +618,7 @@ class Resolver:
         for slot, target in enumerate(targets):
             self._poses[n + 3 + slot] = target[:3]
         self._slot = {name: slot for slot, name in enumerate(self._slots)}
-        self._mats = np.zeros((4, max(6, n), n))
+        self._mats = np.zeros((5, max(6, n), n))
         self._flags = np.zeros((3, n), dtype=bool)
         self.result = Result(vecs[_QDOT, :n], vecs[_TWIST, :6], 1.0, "ok", vecs[_SV, :k], 0.0, self._flags[_SATURATED])
         vector = any_layout(np.zeros(n))
