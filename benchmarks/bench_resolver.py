@@ -10,8 +10,8 @@
      tool frame of pinocchio_model.py), ``numpy.linalg.svd``, the same adaptive damped least squares and
      ``numpy.clip`` to the velocity limits (a clip, not SNS: less than velkin does).
    Three twists: one the arm follows as asked (status ok), one near a singularity (damped) and one beyond
-   the velocity limits (SNS saturates joints, then scales the twist). Times are medians of 3 rounds that
-   alternate between velkin and its baselines.
+   the velocity limits (SNS saturates joints, then scales the twist). Times are CPU times per call, medians of 3
+   rounds that alternate between velkin and its baselines.
 2. Batched singularity metrics for N = 100,000 UR5e configurations (``SingularityAnalyzer.metrics``:
    Jacobians, task, translational and rotational singular values, manipulability, condition
    numbers, rank, the class measures and classes), per configuration, against the batched numpy
@@ -24,6 +24,7 @@ import argparse
 import time
 
 import numpy as np
+import pinocchio as pin
 from pinocchio_model import pinocchio_model
 
 from velkin_core import jacobian, load_robot
@@ -32,26 +33,28 @@ from velkin_core.singularity import SingularityAnalyzer
 
 
 def per_call(*fns, seconds, rounds=3):
-    """Mean time per call (s) of each function: medians over ``rounds`` rounds that alternate between them, so that
-    each ratio compares timings taken under the same machine load."""
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds / 20:
+    """CPU time per call (s) of each function: medians over ``rounds`` rounds that alternate between them, so that
+    each ratio compares timings taken under the same machine load. Process CPU time, not wall time: on a shared
+    machine the time this process spends descheduled is not its cost."""
+    n, t0 = 0, time.process_time()
+    while time.process_time() - t0 < seconds / (3 * rounds):  # each round then takes about seconds / 3
         for fn in fns:
             fn()
         n += 1
     times = [[] for _ in fns]
     for _ in range(rounds):
         for fn, out in zip(fns, times):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             for _ in range(n):
                 fn()
-            out.append((time.perf_counter() - t0) / n)
+            out.append((time.process_time() - t0) / n)
     return [float(np.median(t)) for t in times]
 
 
 def pinocchio_step(robot):
     """step(q, xi) -> q_dot: Pinocchio's tool Jacobian, numpy's SVD, adaptive damped least squares, a velocity clip."""
-    pin, model, data, tool = pinocchio_model(robot)
+    model = pinocchio_model(robot)
+    data, tool = model.createData(), model.getFrameId("tool")
     ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     vmax = robot.velocity_limits
 
