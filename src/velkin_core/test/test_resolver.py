@@ -718,9 +718,11 @@ def test_svd_jacobi_against_numpy(shape, rank_drop):
         np.testing.assert_allclose(G - np.diag(np.diag(G)), 0.0, atol=1e-14 * scale**2)
         if rank_drop and k > rank_drop:
             assert np.all(s[k - rank_drop :] <= 2 * n * np.finfo(float).eps * scale)  # below the rank tolerance
-        only = np.empty(k)
+        only, alone = np.empty(k), np.empty(k)
         singular_values(A, only, np.empty((m, n)))
+        singular_values(A, alone)  # with its own scratch
         np.testing.assert_allclose(only, reference, rtol=0, atol=1e-14 * scale)
+        np.testing.assert_array_equal(alone, only)
 
 
 def test_svd_jacobi_of_zero_and_of_a_jacobian_at_a_singularity():

@@ -24,6 +24,8 @@ columns of V span the null space of A.
 
 import math
 
+import numpy as np
+
 from .jit import kernel
 
 _EPS = 2.220446049250313e-16
@@ -243,14 +245,16 @@ def svd_jacobi(A, W, s, V):
 
 
 @kernel
-def singular_values(A, s, W):
-    """The min(m, n) singular values of A (m, n) into s, descending; W (m, n) is scratch (may be A itself: the
-    row order is not undone, singular values do not depend on it).
+def singular_values(A, s, W=None):
+    """The min(m, n) singular values of A (m, n) into s, descending. W (m, n) is scratch (may be A itself: the
+    row order is not undone, singular values do not depend on it); without it one is allocated (pass it in loops).
 
     The same one-sided Jacobi as ``svd_jacobi`` without accumulating V (cheaper); returns the sweeps.
     """
     m, n = A.shape
     k = min(m, n)
+    if W is None:
+        W = np.empty((m, n))
     cols = _precondition(A, W, s, W[:0, :0], False)
     sweeps = jacobi_orthogonalize(W, cols, W[:0, :0], False)
     for j in range(k):
