@@ -677,7 +677,7 @@ def test_exact_singularity_at_a_limit_keeps_the_direction_of_the_scaled_twist():
     assert np.all(res.qdot <= robot.velocity_limits) and q[2] + res.qdot[2] * 0.01 <= robot.upper[2] + 1e-12
 
 
-def test_a_step_allocates_nothing_and_reuses_its_result():
+def test_a_step_reuses_the_workspace_result():
     """The Result is the workspace's: the same arrays every step, overwritten in place."""
     robot = load_robot("panda")
     R = Resolver(robot, centring_gain=1.0)
