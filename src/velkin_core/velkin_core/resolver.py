@@ -41,9 +41,9 @@ Compiled: the whole step is one numba kernel (``resolve_step``: command-frame Ja
 one-sided Jacobi (velkin_core.linalg), damping, weights, SNS, position limits, null-space terms)
 over buffers the Resolver allocates once (Pinocchio's Data); a step allocates nothing. With
 U S = A V = W, the damped inverse is applied as D V diag(1 / (s_i^2 + lambda^2)) W^T b, which is
-D V G U^T b without dividing by a small s_i.
+D V G U^T b without dividing by a small s_i. Only the manipulability gradient (manipulability_gain > 0)
+is computed before the kernel, in numpy (jdot, singularity.manipulability_gradient).
 """
-
 
 import math
 from dataclasses import dataclass
@@ -72,7 +72,7 @@ _OK, _DAMPED, _LIMITED, _SCALED, _BAD_INPUT = 0, 1, 2, 3, -1
 _AUTO, _NONE, _FIXED = 0, 1, 2  # damping modes
 _FRAME_BASE, _FRAME_TOOL, _FRAME_OTHER = 0, 1, 2  # command frames: base axes, tool axes, a named frame's axes
 
-# The workspace buffers (Resolver.__init__), one row each of ``vecs`` (width max(n, 6, 4)):
+# The workspace buffers (Resolver.__init__), one row each of ``vecs`` (width max(n, 6)):
 _D, _DFREE, _UPPER, _LOWER, _VMAX, _HI, _LO, _A, _C, _FIXED_Q, _BEST_A, _BEST_C = range(12)
 _QDOT, _TWIST, _SV, _S, _B, _W, _JF, _MANIP, _SECONDARY, _LIMIT_LOWER, _LIMIT_UPPER, _PARAMS = range(12, 24)
 _ROWS = 24
@@ -98,7 +98,7 @@ def adaptive_damping(sigma_min, epsilon, lambda_max):
 
 def damped_gains(s, lambda2, tol):
     """G_i = s_i / (s_i^2 + lambda^2), 0 for s_i <= tol: the damped least-squares inverse V G U^T (1 / s_i undamped).
-    numpy, for statics.joint_wrench's U G V^T; the step applies the same inverse in compiled code (``damped_apply``)."""
+    numpy, for statics.tip_wrench's U G V^T; the step applies the same inverse in compiled code (``damped_apply``)."""
     if s[-1] <= tol:
         return s / np.where(s > tol, s * s + lambda2, np.inf)
     return s / (s * s + lambda2) if lambda2 else 1.0 / s
@@ -646,8 +646,8 @@ class Resolver:
 
     def command_jacobian(self, q, frame="base"):
         """J (6, n): the tool origin's Jacobian in the command frame's axes, for one configuration."""
-        q = self._check_q(q)
         slot = self._check_frame(frame)
+        q = self._check_q(q)
         J6 = self._mats[_J6, :6]
         self._jacobian(self.robot.chain, q, slot, self._poses, self._index, J6)
         return J6.copy()
