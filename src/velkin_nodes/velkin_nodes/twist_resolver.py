@@ -1,6 +1,7 @@
 """twist_resolver: commanded tool twists -> joint velocity commands, safe to point at a real arm.
 
-Sub ``~/twist_cmd`` (geometry_msgs/TwistStamped; frame_id = any frame of the chain, empty = the base link: the
+Sub ``~/twist_cmd`` (geometry_msgs/TwistStamped; frame_id = any frame of the chain, with or without tf2's
+leading "/", empty = the base link: the
 velocity of the tool origin with components in that frame's axes) and ``~/twist_cmd_unstamped``
 (geometry_msgs/Twist, in ``unstamped_frame``, for teleop_twist_keyboard's /cmd_vel by remapping). Feedback from
 ``joint_states``, or with ``integrate: true`` the node integrates its own commands (a simulated arm) and
@@ -14,9 +15,11 @@ space; task selection) for the control period dt = 1 / rate, and publishes ``~/j
 trajectory_msgs/JointTrajectory for joint_trajectory_controller), and ``~/status`` (DiagnosticArray).
 
 Safety: ``command_timeout`` is measured on receipt time (a monotonic clock, so sim-time or bogus stamps cannot
-defeat it); after it the command ramps to zero over ``stop_time`` (0: at once). Twists are capped at
-``max_linear_speed`` / ``max_angular_speed`` (scaled as a whole: direction kept). The last line of defence
-before publishing: a non-finite result becomes zero and |qdot| is clipped to the (scaled) velocity limits.
+defeat it); after it the command ramps to zero over ``stop_time`` (0: at once). Speeds are capped at
+``max_linear_speed`` / ``max_angular_speed`` twice, each time by scaling as a whole (direction kept): the
+commanded twist (of any finite size: velkin_core.speed), and the twist the arm achieves, J q_dot in the command
+frame, since damping and limit redistribution mix angular into linear motion. The last line of defence before
+publishing: a non-finite result becomes zero and |qdot| is clipped to the (scaled) velocity limits.
 """
 
 import math
@@ -32,13 +35,13 @@ from trajectory_msgs.msg import JointTrajectory
 from velkin_core.errors import VelkinError
 from velkin_core.resolver import Resolver
 from velkin_core.singularity import ROWS
+from velkin_core.speed import cap_twist
 from velkin_msgs_adapters.arrays import velocities_to_multiarray
 from velkin_msgs_adapters.diagnostics import diagnostic_array, diagnostic_status
 from velkin_msgs_adapters.geometry import twist_stamped_to_array, twist_to_array
-from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
-from .node_common import DEFAULT_QOS, VelkinNode, run_node
+from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
 
 # status -> diagnostic level; "timed_out" (no fresh command: stopped) is the normal idle state.
 STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WARN", "timed_out": "OK", "stopping": "OK",
@@ -46,13 +49,6 @@ STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WAR
 DEFAULT_INTEGRATE_RANGE = math.pi  # initial positions clipped into the limits
 COMMAND_QOS = 100
 EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on average, bursts of 3; more coalesce
-
-
-def cap_twist(xi, max_linear, max_angular):
-    """Scale the whole twist so that |v| <= max_linear and |w| <= max_angular (its direction is kept); returns (xi, scale)."""
-    v, w = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2), math.sqrt(xi[3] ** 2 + xi[4] ** 2 + xi[5] ** 2)
-    s = min(1.0, max_linear / v if v > max_linear else 1.0, max_angular / w if w > max_angular else 1.0)
-    return (xi * s if s < 1.0 else xi), s
 
 
 class TwistResolver(VelkinNode):
@@ -66,12 +62,12 @@ class TwistResolver(VelkinNode):
         decl("integrate", False, "simulate the arm: integrate the commands and publish joint_states (no joint_states input)",
              read_only=True)
         decl("initial_positions", [], "integrate mode: the start configuration in chain order (default: zeros clipped into the limits)",
-             list_of=float, read_only=True)
+             list_of=float, read_only=True, validate=self._check_per_joint)
         decl("command_timeout", 0.1, "a command older than this (s, measured on receipt) is stale: the arm stops", range=(0.001, 60.0))
         decl("stop_time", 0.0, "after the timeout, ramp the command to zero over this time (s); 0 = stop at once", range=(0.0, 10.0))
         decl("joint_state_timeout", 0.5, "feedback older than this (s) stops the arm (status no_feedback); 0 = never", range=(0.0, 60.0))
-        decl("max_linear_speed", 0.5, "cap on the commanded linear speed |v| (m/s)", range=(1e-6, 100.0))
-        decl("max_angular_speed", 1.5, "cap on the commanded angular speed |w| (rad/s)", range=(1e-6, 100.0))
+        decl("max_linear_speed", 0.5, "cap on the tool's linear speed |v|, commanded and achieved (m/s)", range=(1e-6, 100.0))
+        decl("max_angular_speed", 1.5, "cap on the tool's angular speed |w|, commanded and achieved (rad/s)", range=(1e-6, 100.0))
         decl("velocity_scale", 1.0, "fraction of the joint velocity limits used", range=(0.01, 1.0), apply=self._rebuild)
         decl("max_joint_velocity", [], "per-joint velocity limits (rad/s or m/s, chain order) overriding the model's; empty = the model's",
              list_of=float, validate=self._check_per_joint_positive, apply=self._rebuild)
@@ -80,7 +76,7 @@ class TwistResolver(VelkinNode):
         decl("position_margin", 0.02, "stay this far inside the position limits (rad or m)", range=(0.0, 1.0),
              validate=self._check_margin, apply=self._rebuild)
         decl("damping", "auto", "auto (adaptive damping near singularities), none (pseudo-inverse), or a fixed lambda as a number",
-             validate=self._check_damping, apply=self._rebuild)
+             validate=self._check_damping, apply=self._rebuild, numbers_as_text=True)
         decl("damping_threshold", 0.05, "adaptive damping starts when sigma_min falls below this (epsilon)", range=(1e-6, 10.0),
              apply=self._rebuild)
         decl("max_damping", 0.05, "adaptive damping factor lambda reached at sigma_min = 0", range=(0.0, 10.0), apply=self._rebuild)
@@ -125,12 +121,15 @@ class TwistResolver(VelkinNode):
 
     # ------------------------------------------------------------------ parameters and model
 
-    def _check_per_joint_positive(self, values):
-        if values and any(not v > 0 for v in values):
-            return "values must be > 0"
+    def _check_per_joint(self, values):
         if values and self.robot is not None and len(values) != self.robot.n:
             return f"expected {self.robot.n} values for joints {list(self.robot.joint_names)}, got {len(values)}"
         return None
+
+    def _check_per_joint_positive(self, values):
+        if values and any(not v > 0 for v in values):
+            return "values must be > 0"
+        return self._check_per_joint(values)
 
     def _check_margin(self, margin):
         if self.robot is None:
@@ -158,7 +157,7 @@ class TwistResolver(VelkinNode):
         return None
 
     def _check_frame_name(self, frame):
-        if not frame or self.robot is None or frame in self.robot.frames:
+        if not frame or self.robot is None or frame_name(frame) in self.robot.frames:
             return None
         return f"{frame!r} is not a frame of {self.robot.name!r}: {sorted(self.robot.frames)}"
 
@@ -173,8 +172,7 @@ class TwistResolver(VelkinNode):
             self.on_robot(self.robot)
 
     def on_robot(self, robot):
-        if self.p.max_joint_velocity and len(self.p.max_joint_velocity) != robot.n:
-            raise VelkinError(f"max_joint_velocity: expected {robot.n} values for joints {list(robot.joint_names)}")
+        # max_joint_velocity, initial_positions: their length was checked against this model before it was taken.
         damping = self.p.damping if self.p.damping in ("auto", "none") else float(self.p.damping)
         self.vmax = self._velocity_limits(robot) * self.p.velocity_scale
         self.resolver = Resolver(
@@ -200,13 +198,13 @@ class TwistResolver(VelkinNode):
         elif self.q is not None and len(self.q) != robot.n:
             self.q = None
         self.names = list(robot.joint_names)
+        # Built once per model, refilled each step (what is published is checked finite before).
+        self._command_msg = JointState(name=self.names)
+        self._state_msg = JointState(name=self.names)
 
     def _initial_positions(self, robot):
         if self.p.initial_positions:
-            q = np.array(self.p.initial_positions, dtype=float)
-            if q.shape != (robot.n,):
-                raise VelkinError(f"initial_positions: expected {robot.n} values for joints {list(robot.joint_names)}, got {q.size}")
-            return q
+            return np.array(self.p.initial_positions, dtype=float)
         lo = np.where(np.isfinite(robot.lower), robot.lower, -DEFAULT_INTEGRATE_RANGE)
         hi = np.where(np.isfinite(robot.upper), robot.upper, DEFAULT_INTEGRATE_RANGE)
         return np.clip(np.zeros(robot.n), lo, hi)
@@ -246,7 +244,7 @@ class TwistResolver(VelkinNode):
         if self.robot is None:
             self.drop("no_model", "twist before the robot model is known")
             return
-        frame = frame or self.robot.base
+        frame = frame_name(frame) or self.robot.base
         if frame not in self.robot.frames:
             self.drop("unknown_frame", f"frame_id {frame!r} is not a frame of {self.robot.name!r}: {sorted(self.robot.frames)}")
             return
@@ -286,7 +284,7 @@ class TwistResolver(VelkinNode):
 
     def _integrate(self):
         """The simulated arm: joint_states at q (with the velocity it moves at), then q advances by qdot dt."""
-        self.pub_joint_states.publish(arrays_to_joint_state(self.names, self.q, self.qdot, stamp=self._stamp()))
+        self.pub_joint_states.publish(self._joint_state(self._state_msg, self.q, self.qdot))
         self.q = np.clip(self.q + self.qdot * self.dt, self.robot.lower, self.robot.upper)
         self.q_time = time.monotonic()
 
@@ -316,11 +314,15 @@ class TwistResolver(VelkinNode):
                 if self._free_rows is not None:
                     xi = xi.copy()
                     xi[self._free_rows] = 0.0  # not in the task: free, and not counted by the speed caps
-                xi, cap = cap_twist(xi, self.p.max_linear_speed, self.p.max_angular_speed)
+                caps = self.p.max_linear_speed, self.p.max_angular_speed
+                xi, cap = cap_twist(xi, *caps)
                 r = self.resolver.step(self.q, xi, self.dt, frame)
-                qdot = r.qdot
-                status = status or r.status
-                self._last_result = (r.scale * cap, r.damping, r.singular_values[-1], r.achieved_twist - xi, r.saturated)
+                # Damping and limit redistribution mix rows: cap what the arm does, J q_dot in the command frame,
+                # too (all six rows), by scaling q_dot as a whole.
+                achieved, achieved_cap = cap_twist(r.achieved_twist, *caps)
+                qdot = r.qdot * achieved_cap if achieved_cap < 1.0 else r.qdot
+                status = status or ("scaled" if achieved_cap < 1.0 else r.status)
+                self._last_result = (r.scale * cap * achieved_cap, r.damping, r.singular_values[-1], achieved - xi, r.saturated)
                 self.counters["resolved"] += 1
         if qdot is None:
             qdot = np.zeros(robot.n)
@@ -342,11 +344,16 @@ class TwistResolver(VelkinNode):
             self._step_stamp = self.get_clock().now().to_msg()
         return self._step_stamp
 
+    def _joint_state(self, msg, position, velocity):
+        msg.header.stamp = self._stamp()
+        msg.position = position.tolist()
+        msg.velocity = velocity.tolist()
+        return msg
+
     def _publish(self, qdot):
         target = self.q + qdot * self.dt
         self._step_stamp = None
-        stamp = self._stamp()
-        self.pub_command.publish(arrays_to_joint_state(self.names, target, qdot, stamp=stamp))
+        self.pub_command.publish(self._joint_state(self._command_msg, target, qdot))
         self.counters["published"] += 1
         if self.pub_velocity is not None:
             self.pub_velocity.publish(velocities_to_multiarray(qdot))

@@ -1,7 +1,8 @@
 """wrench_to_torque: joint efforts tau = J^T F (+ g(q)) for a tip wrench, and the tip wrench from measured efforts.
 
 Sub ``~/wrench`` (geometry_msgs/WrenchStamped: the wrench the end effector exerts, at the origin of the frame
-``header.frame_id`` in its axes — any frame of the chain, e.g. a force-torque sensor; empty = the base link) and
+``header.frame_id`` in its axes — any frame of the chain, e.g. a force-torque sensor, with or without tf2's
+leading "/"; empty = the base link) and
 ``joint_states``. The wrench is moved to the tool (Craig's force-moment transform) and ``~/joint_efforts``
 (sensor_msgs/JointState: name, position, effort = J_tool^T F_tool, plus g(q) with ``gravity_compensation``) is
 published for each wrench, and for each joint_states message when gravity compensation is on (a wrench older
@@ -20,7 +21,7 @@ from velkin_core import statics
 from velkin_msgs_adapters.geometry import array_to_wrench_stamped, wrench_stamped_to_array
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 
-from .node_common import DEFAULT_QOS, VelkinNode, run_node
+from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
 
 
 class WrenchToTorque(VelkinNode):
@@ -29,7 +30,7 @@ class WrenchToTorque(VelkinNode):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.declare("gravity_compensation", False, "add g(q), the torques holding the arm against gravity (needs inertial parameters)",
-                     validate=self._check_gravity_possible)
+                     validate=self._check_gravity_possible, apply=lambda _: self._gravity_workspace())
         self.declare("gravity", [0.0, 0.0, -9.81], "gravity vector in the base frame (m/s^2)", list_of=float,
                      validate=lambda v: None if len(v) == 3 else f"expected 3 values, got {len(v)}")
         self.declare("wrench_timeout", 0.5, "a wrench older than this (s, receipt time) no longer counts on joint_states updates; 0 = never expires",
@@ -46,31 +47,29 @@ class WrenchToTorque(VelkinNode):
         self.create_subscription(WrenchStamped, "~/wrench", self.safe(self.on_wrench), DEFAULT_QOS)
         self.create_subscription(JointState, "joint_states", self.safe(self.on_joint_state), DEFAULT_QOS)
         self.start_model()
-        if self.p.gravity_compensation and self.robot is not None:
-            self._check_inertia(self.robot)
 
     def _check_gravity_possible(self, on):
+        """gravity_compensation needs the model's inertial parameters (checked at start, on a change of either)."""
         if on and self.robot is not None:
+            from velkin_core.dynamics import DynamicsWorkspace
+
             try:
-                self._check_inertia(self.robot)
+                DynamicsWorkspace(self.robot)
             except VelkinError as e:
                 return str(e)
         return None
 
-    def _check_inertia(self, robot):
+    def _gravity_workspace(self):
         from velkin_core.dynamics import DynamicsWorkspace
 
-        self.gravity_workspace = DynamicsWorkspace(robot)
+        # Checked before the model or the parameter was accepted: a model without inertia never gets here with it on.
+        on = self.p.gravity_compensation and self.robot is not None
+        self.gravity_workspace = DynamicsWorkspace(self.robot) if on else None
 
     def on_robot(self, robot):
         self.q = None
         self.wrench = None
-        self.gravity_workspace = None
-        if self.p.gravity_compensation:
-            try:
-                self._check_inertia(robot)
-            except VelkinError as e:
-                self.get_logger().error(f"gravity compensation off for this model: {e}")
+        self._gravity_workspace()
 
     def gravity_torques(self, q):
         if not self.p.gravity_compensation or self.gravity_workspace is None:
@@ -85,7 +84,7 @@ class WrenchToTorque(VelkinNode):
             return
         try:
             F, frame_id = wrench_stamped_to_array(msg)
-            source = frame_id or self.robot.base
+            source = frame_name(frame_id) or self.robot.base
             self.robot.frame(source)  # unknown frame_id -> VelkinError naming the known ones
         except VelkinError as e:
             self.drop("bad_wrench", str(e))
@@ -93,7 +92,15 @@ class WrenchToTorque(VelkinNode):
         if self.q is None:
             self.drop("no_joint_states", "wrench before any joint_states: the configuration is unknown")
             return
-        F_tool = statics.transform_wrench(self.robot, self.q, F, source)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                F_tool = statics.transform_wrench(self.robot, self.q, F, source)
+                tau = statics.joint_torques(self.robot, self.q, F_tool, frame="tool")
+            if not np.all(np.isfinite(tau)):
+                raise VelkinError("its joint torques are not finite")
+        except VelkinError as e:  # finite but huge (~1e308): moved to the tool or mapped to the joints it overflows
+            self.drop("bad_wrench", f"wrench {F.tolist()} in {source!r} is too large: {e}")
+            return
         self.wrench = (F_tool, time.monotonic())
         self.counters["wrenches"] += 1
         self.publish_efforts(msg.header.stamp)
