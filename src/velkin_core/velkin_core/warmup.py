@@ -22,6 +22,7 @@ def warm_up(robot=None):
     _warm_kinematics(robot, q, Q)
     _warm_dynamics(robot, q, Q)
     _warm_singularity(robot, q)
+    _warm_resolver(robot, q)
     return time.perf_counter() - start
 
 
@@ -63,6 +64,16 @@ def _warm_singularity(robot, q):
     recording = RecordingAnalyzer(robot)
     recording.add(np.arange(8.0), np.tile(q + 0.1, (8, 1)), wrench=np.zeros((8, 6)))
     recording.finish()
+
+
+def _warm_resolver(robot, q):
+    """The resolver's fused step (compiled when a Resolver is made), its acceleration solve and public helpers."""
+    from .resolver import Resolver, joint_limit_gradient, max_task_scale, task_scaling_factor
+
+    resolver = Resolver(robot)
+    resolver.step(q, np.zeros(6), 0.01), resolver.acceleration(q, q, np.zeros(6))
+    ones = np.ones(robot.n)
+    joint_limit_gradient(q, -ones, ones), task_scaling_factor(ones, q, -ones, ones), max_task_scale(ones, ones, -ones, ones)
 
 
 def main():
