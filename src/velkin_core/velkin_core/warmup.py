@@ -11,18 +11,17 @@ import time
 import numpy as np
 
 
-def warm_up(robot=None):
-    """Run each hot path once on ``robot`` (default: the built-in ur5e); returns the seconds it took."""
+def warm_up(robot=None, parts=None):
+    """Run each hot path of ``parts`` (names of PARTS, default: all) once on ``robot`` (default: the built-in
+    ur5e); returns the seconds it took."""
     from .loader import load_robot
 
     start = time.perf_counter()
     robot = load_robot("ur5e") if robot is None else robot
     q = np.zeros(robot.n)
     Q = np.zeros((2, robot.n))
-    _warm_kinematics(robot, q, Q)
-    _warm_dynamics(robot, q, Q)
-    _warm_singularity(robot, q)
-    _warm_resolver(robot, q)
+    for name in PARTS if parts is None else parts:
+        PARTS[name](robot, q, Q)
     return time.perf_counter() - start
 
 
@@ -54,7 +53,7 @@ def _warm_dynamics(robot, q, Q):
         rnea(robot, x, x, x, wrench=F), gravity_torques(robot, x), mass_matrix(robot, x), coriolis_matrix(robot, x, x)
 
 
-def _warm_singularity(robot, q):
+def _warm_singularity(robot, q, Q):
     """Singularity metrics (one configuration and batches) and the recording analysis."""
     from .recording import RecordingAnalyzer
     from .singularity import SingularityAnalyzer, symmetric_eigenvalues_3
@@ -66,7 +65,7 @@ def _warm_singularity(robot, q):
     recording.finish()
 
 
-def _warm_resolver(robot, q):
+def _warm_resolver(robot, q, Q):
     """The resolver's fused step (compiled when a Resolver is made), its acceleration solve and public helpers."""
     from .resolver import Resolver, joint_limit_gradient, max_task_scale, task_scaling_factor
 
@@ -74,6 +73,10 @@ def _warm_resolver(robot, q):
     resolver.step(q, np.zeros(6), 0.01), resolver.acceleration(q, q, np.zeros(6))
     ones = np.ones(robot.n)
     joint_limit_gradient(q, -ones, ones), task_scaling_factor(ones, q, -ones, ones), max_task_scale(ones, ones, -ones, ones)
+
+
+#: The hot paths by area, as the nodes name the ones they use.
+PARTS = {"kinematics": _warm_kinematics, "dynamics": _warm_dynamics, "singularity": _warm_singularity, "resolver": _warm_resolver}
 
 
 def main():

@@ -1,5 +1,6 @@
 """wrench_to_torque in process: tau = J^T F from wrenches in any chain frame, gravity compensation, the estimate."""
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -139,3 +140,25 @@ def test_malformed_wrenches_dropped(harness, rig):
     wpub.publish(array_to_wrench_stamped([1.0, 0, 0, 0, 0, 1.0], ""))  # empty frame_id = base link
     assert harness.spin_until(lambda: efforts, 5.0)
     np.testing.assert_allclose(efforts[-1].effort, jacobian(PLANAR, [0.1, 0.2], frame="space").T @ [1.0, 0, 0, 0, 0, 1.0], atol=1e-12)
+
+
+def test_gravity_counts_the_fingers_where_joint_states_put_them(harness, rig):
+    """A gripper's fingers hang off the chain: at zero until joint_states gives their positions, then where it puts them."""
+    urdf = pathlib.Path(__file__).parents[2] / "velkin_core" / "test" / "data" / "arm_with_gripper.urdf"
+    robot = load_robot(str(urdf), tip="tool0")
+    fingers = list(robot.branch_joint_names)
+    assert fingers
+    node, jpub, _, efforts, _ = rig(str(urdf), tip_link="tool0", gravity_compensation=True)
+    q = np.array([0.2, -0.7, 0.9, 0.3, -1.1, 0.5])
+    jpub.publish(js(robot, q))
+    assert harness.spin_until(lambda: efforts, 5.0)
+    np.testing.assert_allclose(efforts[-1].effort, gravity_torques(robot, q), atol=1e-9)
+    open_positions = {name: 0.02 + 0.01 * k for k, name in enumerate(fingers)}
+    opened = robot.with_branch_positions(open_positions)
+    assert np.abs(gravity_torques(opened, q) - gravity_torques(robot, q)).max() > 1e-4  # the fingers' moment changes
+    msg = js(robot, q)
+    msg.name = list(msg.name) + list(open_positions)
+    msg.position = list(msg.position) + list(open_positions.values())
+    jpub.publish(msg)
+    assert harness.spin_until(lambda: len(efforts) >= 2, 5.0)
+    np.testing.assert_allclose(efforts[-1].effort, gravity_torques(opened, q), atol=1e-9)

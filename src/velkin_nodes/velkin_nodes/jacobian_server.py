@@ -44,6 +44,7 @@ def format_directions(U):
 
 class JacobianServer(VelkinNode):
     NODE_NAME = "jacobian_server"
+    KERNELS = ("kinematics", "singularity")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

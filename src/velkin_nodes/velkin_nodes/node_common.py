@@ -45,6 +45,7 @@ from std_msgs.msg import String
 
 from velkin_core.errors import VelkinError
 from velkin_core.loader import load_robot
+from velkin_core.warmup import warm_up
 
 # As robot_state_publisher offers /robot_description in Jazzy: reliable, transient local, depth 1.
 ROBOT_DESCRIPTION_QOS = QoSProfile(
@@ -59,6 +60,7 @@ DEFAULT_QOS = 10
 
 MODEL_PARAMS = ("robot_description", "robot", "base_link", "tip_link")
 NAME_CHECK_DELAY = 1.0  # s after start: the graph is checked for another node of the same name
+COMPILE_NOTICE = 1.0  # s: a kernel warm-up longer than this compiled (a cold cache), which the log then says
 
 
 T = Parameter.Type
@@ -100,6 +102,8 @@ class VelkinNode(Node):
     """
 
     NODE_NAME = "velkin_node"
+    #: velkin_core.warmup.PARTS whose compiled kernels the node runs: loaded (or compiled) before it subscribes.
+    KERNELS = ()
 
     def __init__(self, node_name=None, *, needs_model=True, **kwargs):
         kwargs.setdefault("automatically_declare_parameters_from_overrides", False)
@@ -149,8 +153,19 @@ class VelkinNode(Node):
             )
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DEFAULT_QOS)
         self._restart_diagnostics()
+        self._warm_kernels()
         # Discovery takes a moment: look for a namesake once the graph has had time to fill.
         self._name_check = self.create_timer(NAME_CHECK_DELAY, self._warn_if_name_taken)
+
+    def _warm_kernels(self):
+        """Load the node's compiled kernels from the cache (compile them if it is cold) before any input arrives."""
+        if not self.KERNELS:
+            return
+        parts = ", ".join(self.KERNELS)
+        self.get_logger().info(f"velkin_core kernels ({parts}): loading them, or compiling them where the cache is cold (up to a minute)")
+        seconds = warm_up(parts=self.KERNELS)
+        if seconds > COMPILE_NOTICE:
+            self.get_logger().info(f"velkin_core kernels ({parts}) ready after {seconds:.1f} s; the next start loads them from the cache")
 
     def _warn_if_name_taken(self):
         """Warn (once) when another node on the graph has this node's fully qualified name."""

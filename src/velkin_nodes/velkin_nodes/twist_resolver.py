@@ -53,6 +53,7 @@ EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on ave
 
 class TwistResolver(VelkinNode):
     NODE_NAME = "twist_resolver"
+    KERNELS = ("kinematics", "resolver")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -6,7 +6,8 @@ leading "/"; empty = the base link) and
 ``joint_states``. The wrench is moved to the tool (Craig's force-moment transform) and ``~/joint_efforts``
 (sensor_msgs/JointState: name, position, effort = J_tool^T F_tool, plus g(q) with ``gravity_compensation``) is
 published for each wrench, and for each joint_states message when gravity compensation is on (a wrench older
-than ``wrench_timeout`` then counts as zero). When joint_states carry efforts, ``~/estimated_wrench``
+than ``wrench_timeout`` then counts as zero). Bodies off the chain (a gripper's fingers) weigh at the positions
+joint_states gives for their joints (``Robot.branch_joint_names``), else at zero. When joint_states carry efforts, ``~/estimated_wrench``
 (WrenchStamped in the tool frame) is F = J^-T (tau - g(q)), damped near singularities.
 """
 
@@ -26,6 +27,7 @@ from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
 
 class WrenchToTorque(VelkinNode):
     NODE_NAME = "wrench_to_torque"
+    KERNELS = ("kinematics", "dynamics")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -40,6 +42,7 @@ class WrenchToTorque(VelkinNode):
                      range=(1e-6, 100.0))
         self.declare("max_damping", 0.05, "damping factor lambda reached at a singularity", range=(0.0, 100.0))
         self.q = None
+        self.branch_positions = {}  # positions of the movable joints off the chain, from joint_states
         self.wrench = None  # (F at the tool, tool axes; receipt time)
         self.gravity_workspace = None
         self.pub_efforts = self.create_publisher(JointState, "~/joint_efforts", DEFAULT_QOS)
@@ -64,10 +67,11 @@ class WrenchToTorque(VelkinNode):
 
         # Checked before the model or the parameter was accepted: a model without inertia never gets here with it on.
         on = self.p.gravity_compensation and self.robot is not None
-        self.gravity_workspace = DynamicsWorkspace(self.robot) if on else None
+        self.gravity_workspace = DynamicsWorkspace(self.robot.with_branch_positions(self.branch_positions)) if on else None
 
     def on_robot(self, robot):
         self.q = None
+        self.branch_positions = {}
         self.wrench = None
         self._gravity_workspace()
 
@@ -76,7 +80,18 @@ class WrenchToTorque(VelkinNode):
             return np.zeros(self.robot.n)
         from velkin_core.dynamics import gravity_torques
 
-        return gravity_torques(self.robot, q, gravity=np.array(self.p.gravity), workspace=self.gravity_workspace)
+        robot = self.robot.with_branch_positions(self.branch_positions)  # the same object while they do not move
+        if robot is not self.gravity_workspace.robot:
+            self._gravity_workspace()
+        return gravity_torques(robot, q, gravity=np.array(self.p.gravity), workspace=self.gravity_workspace)
+
+    def read_branch_positions(self, msg):
+        """Positions joint_states gives for the movable joints off the chain (finite values only)."""
+        names = self.robot.branch_joint_names
+        if names:
+            self.branch_positions = {
+                n: float(p) for n, p in zip(msg.name, msg.position) if n in names and np.isfinite(p)
+            }
 
     def on_wrench(self, msg):
         if self.robot is None:
@@ -127,6 +142,7 @@ class WrenchToTorque(VelkinNode):
         if state is None:
             return
         self.q, _, measured = state
+        self.read_branch_positions(msg)
         self.counters["joint_states"] += 1
         if self.p.gravity_compensation:
             self.publish_efforts(msg.header.stamp)
