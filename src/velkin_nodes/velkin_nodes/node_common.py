@@ -28,6 +28,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -60,7 +61,7 @@ DEFAULT_QOS = 10
 
 MODEL_PARAMS = ("robot_description", "robot", "base_link", "tip_link")
 NAME_CHECK_DELAY = 1.0  # s after start: the graph is checked for another node of the same name
-COMPILE_NOTICE = 1.0  # s: a kernel warm-up longer than this compiled (a cold cache), which the log then says
+COMPILE_NOTICE = 1.0  # s: a kernel warm-up still running after this is compiling (a cold cache): the log says so
 
 
 T = Parameter.Type
@@ -153,19 +154,29 @@ class VelkinNode(Node):
             )
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DEFAULT_QOS)
         self._restart_diagnostics()
-        self._warm_kernels()
+        self._kernels_warm = False
         # Discovery takes a moment: look for a namesake once the graph has had time to fill.
         self._name_check = self.create_timer(NAME_CHECK_DELAY, self._warn_if_name_taken)
 
+    def create_subscription(self, *args, **kwargs):
+        """rclpy's create_subscription, once the node's kernels are warm: no input meets a compiling kernel."""
+        self._warm_kernels()
+        return super().create_subscription(*args, **kwargs)
+
     def _warm_kernels(self):
-        """Load the node's compiled kernels from the cache (compile them if it is cold) before any input arrives."""
-        if not self.KERNELS:
+        """Load the node's compiled kernels (KERNELS) from the cache, once. Silent when that is quick; when the cache is
+        cold they compile, and one line says so while it happens and another how long it took."""
+        if self._kernels_warm or not self.KERNELS:
             return
+        self._kernels_warm = True
         parts = ", ".join(self.KERNELS)
-        self.get_logger().info(f"velkin_core kernels ({parts}): loading them, or compiling them where the cache is cold (up to a minute)")
+        notice = threading.Timer(COMPILE_NOTICE, lambda: self.get_logger().info(
+            f"velkin_core kernels ({parts}) are not in the cache: compiling them (up to a minute; once per install)"))
+        notice.start()
         seconds = warm_up(parts=self.KERNELS)
+        notice.cancel()
         if seconds > COMPILE_NOTICE:
-            self.get_logger().info(f"velkin_core kernels ({parts}) ready after {seconds:.1f} s; the next start loads them from the cache")
+            self.get_logger().info(f"velkin_core kernels ({parts}) compiled in {seconds:.1f} s; the next start loads them from the cache")
 
     def _warn_if_name_taken(self):
         """Warn (once) when another node on the graph has this node's fully qualified name."""
