@@ -1,8 +1,8 @@
-"""Resolver and singularity-metrics speed: velkin_core against plain numpy and Pinocchio measured in the same run.
+"""Resolver speed: velkin_core against plain numpy and Pinocchio measured in the same run.
 
     python benchmarks/bench_resolver.py [--quick]
 
-1. One resolver step on the 7-DoF Panda, ``Resolver.step`` (one compiled kernel: Jacobian, Jacobi SVD,
+One resolver step on the 7-DoF Panda, ``Resolver.step`` (one compiled kernel: Jacobian, Jacobi SVD,
    adaptive damped least squares, the SNS velocity/position limits), against
    - the plain pseudo-inverse step a user writes without a library, ``numpy.linalg.pinv(jacobian(robot,
      q)) @ twist`` (no damping, no limits);
@@ -12,12 +12,7 @@
    Three twists: one the arm follows as asked (status ok), one near a singularity (damped) and one beyond
    the velocity limits (SNS saturates joints, then scales the twist). Times are CPU times per call, medians of 3
    rounds that alternate between velkin and its baselines.
-2. Batched singularity metrics for N = 100,000 UR5e configurations (``SingularityAnalyzer.metrics``:
-   Jacobians, task, translational and rotational singular values, manipulability, condition
-   numbers, rank, the class measures and classes), per configuration, against the batched numpy
-   a user would write for the singular values alone (``jacobian`` + ``numpy.linalg.svd``) and
-   against a per-configuration loop of the same.
-Targets: one step <= 0.3x the Pinocchio step (issue 10); batched metrics <= 5 us per configuration (issue 3).
+Target (issue 10): one step <= 0.3x the Pinocchio step. The batched singularity metrics are in bench_analyze.py.
 """
 
 import argparse
@@ -29,7 +24,6 @@ from pinocchio_model import pinocchio_model
 
 from velkin_core import jacobian, load_robot
 from velkin_core.resolver import DAMPING_EPSILON, DAMPING_LAMBDA_MAX, Resolver, adaptive_damping
-from velkin_core.singularity import SingularityAnalyzer
 
 
 def per_call(*fns, seconds, rounds=3):
@@ -97,42 +91,11 @@ def bench_step(seconds):
     print(f"{'':44} target: one step <= 0.3x the Pinocchio step (here {ok_ratio:.2f}x, status ok)")
 
 
-def bench_metrics(N, seconds):
-    robot = load_robot("ur5e")
-    a = SingularityAnalyzer(robot)
-    Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (N, robot.n))
-    batch = a.metrics(Q)
-    s_ref = np.linalg.svd(jacobian(robot, Q), compute_uv=False)
-    assert np.allclose(batch.metrics.singular_values, s_ref, atol=1e-7)
-    rounds = max(1, int(seconds))
-
-    def timed(fn):
-        best = np.inf
-        for _ in range(rounds + 1):
-            t0 = time.perf_counter()
-            fn()
-            best = min(best, time.perf_counter() - t0)
-        return best
-
-    ours = timed(lambda: a.metrics(Q)) / N
-    vectorised = timed(lambda: np.linalg.svd(jacobian(robot, Q), compute_uv=False)) / N
-    M = min(N, 2000)
-    loop = timed(lambda: [np.linalg.svd(jacobian(robot, q), compute_uv=False) for q in Q[:M]]) / M
-    jacobians = timed(lambda: jacobian(robot, Q)) / N
-    print(f"{f'batched metrics, ur5e, N={N}':44} {'velkin':>12} {'baseline':>12} {'speed-up':>9}")
-    print(f"{'all metrics vs jacobian + numpy svd (us/config)':44} {ours * 1e6:12.2f} {vectorised * 1e6:12.2f} {vectorised / ours:8.2f}x")
-    print(f"{'all metrics vs a per-configuration loop':44} {ours * 1e6:12.2f} {loop * 1e6:12.2f} {loop / ours:8.1f}x")
-    print(f"{'(for scale: the batched Jacobians alone)':44} {'':12} {jacobians * 1e6:12.2f}")
-    print(f"{'':44} target: <= 5 us per configuration ({ours * 1e6 / 5:.2f}x the target on this machine)")
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="short run (smoke test)")
     args = ap.parse_args()
     bench_step(0.3 if args.quick else 2.0)
-    print()
-    bench_metrics(10_000 if args.quick else 100_000, 1 if args.quick else 3)
 
 
 if __name__ == "__main__":
