@@ -24,12 +24,23 @@ import numba
 _OPTIONS = {"nogil": True, "error_model": "numpy", "boundscheck": False}
 
 
+_KERNELS = []  # every kernel's dispatcher, for ``compilations``
+
+
 def kernel(function):
     """Compile ``function`` with numba (nopython, nogil), cached on disk where any cache can be written."""
     try:
-        return numba.njit(cache=True, **_OPTIONS)(function)
+        dispatcher = numba.njit(cache=True, **_OPTIONS)(function)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return numba.njit(cache=False, **_OPTIONS)(function)
+        dispatcher = numba.njit(cache=False, **_OPTIONS)(function)
+    _KERNELS.append(dispatcher)
+    return dispatcher
+
+
+def compilations():
+    """How many kernel specialisations this process has compiled so far instead of loading them from the cache
+    (numba counts a cache miss as it starts compiling)."""
+    return sum(sum(d.stats.cache_misses.values()) for d in _KERNELS)
 
 
 def any_layout(array):

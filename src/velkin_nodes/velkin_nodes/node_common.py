@@ -23,6 +23,7 @@ Malformed input (NaN, wrong lengths, missing or unknown joints, unknown frame_id
 counted per reason, warned about at most once per ``warn_period`` per reason, and reported on ``/diagnostics``.
 """
 
+import faulthandler
 import gc
 import math
 import os
@@ -46,6 +47,7 @@ from std_msgs.msg import String
 
 from velkin_core.errors import VelkinError
 from velkin_core.loader import load_robot
+from velkin_core.jit import compilations
 from velkin_core.warmup import warm_up
 
 # As robot_state_publisher offers /robot_description in Jazzy: reliable, transient local, depth 1.
@@ -61,7 +63,8 @@ DEFAULT_QOS = 10
 
 MODEL_PARAMS = ("robot_description", "robot", "base_link", "tip_link")
 NAME_CHECK_DELAY = 1.0  # s after start: the graph is checked for another node of the same name
-COMPILE_NOTICE = 1.0  # s: a kernel warm-up still running after this is compiling (a cold cache): the log says so
+SHUTDOWN_TIMEOUT = 30.0  # s for close + destroy + shutdown before the watchdog ends a hung process (see run_node)
+COMPILE_POLL = 0.2  # s between two looks at whether the kernel warm-up is compiling (a cold cache)
 
 
 T = Parameter.Type
@@ -164,19 +167,29 @@ class VelkinNode(Node):
         return super().create_subscription(*args, **kwargs)
 
     def _warm_kernels(self):
-        """Load the node's compiled kernels (KERNELS) from the cache, once. Silent when that is quick; when the cache is
-        cold they compile, and one line says so while it happens and another how long it took."""
+        """Load the node's compiled kernels (KERNELS) from the cache, once: silent when they are all there. Where the
+        cache is cold they compile, and one line says so while it happens, another how long it took."""
         if self._kernels_warm or not self.KERNELS:
             return
         self._kernels_warm = True
         parts = ", ".join(self.KERNELS)
-        notice = threading.Timer(COMPILE_NOTICE, lambda: self.get_logger().info(
-            f"velkin_core kernels ({parts}) are not in the cache: compiling them (up to a minute; once per install)"))
-        notice.start()
+        before, done = compilations(), threading.Event()
+
+        def notice():  # a thread: the warm-up below holds the GIL only in slices
+            while not done.wait(COMPILE_POLL):
+                if compilations() > before:
+                    self.get_logger().info(f"velkin_core kernels ({parts}) are not in the cache: compiling them (up to a "
+                                           "minute; the next start loads them)")
+                    return
+
+        watcher = threading.Thread(target=notice, daemon=True)
+        watcher.start()
         seconds = warm_up(parts=self.KERNELS)
-        notice.cancel()
-        if seconds > COMPILE_NOTICE:
-            self.get_logger().info(f"velkin_core kernels ({parts}) compiled in {seconds:.1f} s; the next start loads them from the cache")
+        done.set()
+        watcher.join()
+        compiled = compilations() - before
+        if compiled:
+            self.get_logger().info(f"velkin_core kernels ({parts}): {compiled} compiled in {seconds:.1f} s and cached")
 
     def _warn_if_name_taken(self):
         """Warn (once) when another node on the graph has this node's fully qualified name."""
@@ -590,7 +603,10 @@ def run_node(node_class, args=None):
     only set a flag (Python handlers installed before rclpy.init, rclpy's own disabled): the spin loop ends
     between two callbacks, then the node is closed (the recorder's bag finalised) and destroyed while the context
     is still valid, and only then is the context shut down — so a signal at any moment, under any input load and
-    with either executor, ends in status 0 without a traceback.
+    with either executor, ends in status 0 without a traceback. Fast DDS can deadlock while it destroys a
+    participant when several processes leave at once (its discovery thread against the destructor): after
+    SHUTDOWN_TIMEOUT a watchdog outside the GIL (faulthandler) ends the process with status 1 and the stacks on
+    stderr, instead of a hang. Everything that matters (the bag) is closed before that point.
     """
     from rclpy.impl.implementation_singleton import rclpy_implementation
     from rclpy.signals import SignalHandlerOptions
@@ -618,12 +634,14 @@ def run_node(node_class, args=None):
     finally:
         if executor is not None:
             executor.shutdown()
+        faulthandler.dump_traceback_later(SHUTDOWN_TIMEOUT, exit=True)
         if node is not None:
             try:
                 node.close()
             finally:
                 node.destroy_node()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
