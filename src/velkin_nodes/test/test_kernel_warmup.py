@@ -38,5 +38,3 @@ def test_cold_cache_compiles_with_notice_then_the_next_start_is_silent(tmp_path,
     assert any(p.suffix == ".nbi" for p in (tmp_path / "cache").rglob("*"))
     warm = run_until_ready(env, f"/t{os.getpid()}_warm_b")
     assert "kernels" not in warm and "robot 'ur5e'" in warm, warm
-
-
