@@ -3,7 +3,7 @@
 <package format="3">
   <name>velkin_core</name>
   <version>0.1.0</version>
-  <description>Velocity kinematics of serial robot arms (forward kinematics, Jacobians, twists and wrenches) in pure numpy, without ROS.</description>
+  <description>Velocity kinematics of serial robot arms (forward kinematics, Jacobians, twists and wrenches) in Python (numpy, numba-compiled kernels), without ROS.</description>
   <maintainer email="velkin@example.com">velkin developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -15,6 +15,6 @@ setup(
     zip_safe=True,
     maintainer='velkin developers',
     maintainer_email='velkin@example.com',
-    description='Velocity kinematics of serial robot arms in pure numpy, without ROS.',
+    description='Velocity kinematics of serial robot arms in Python (numpy, numba-compiled kernels), without ROS.',
     license='Apache-2.0',
 )

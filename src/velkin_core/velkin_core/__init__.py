@@ -1,4 +1,4 @@
-"""velkin_core: velocity kinematics of serial robot arms (pure numpy, no ROS).
+"""velkin_core: velocity kinematics of serial robot arms (numpy and numba-compiled kernels, no ROS).
 
 The names below are the everyday entry points; every module (kinematics, singularity, resolver,
 statics, dynamics, trajectory, cartesian_path, poe, propagation, analytic, jdot, recording, se3)
