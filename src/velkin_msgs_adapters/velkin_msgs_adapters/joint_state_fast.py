@@ -46,7 +46,7 @@ class _Layout:
     names: tuple
     counts: tuple  # position, velocity, effort
     offsets: tuple  # of each array's first double, from the message start
-    signature: np.ndarray  # byte offsets that fix the layout
+    signature: tuple  # (begin, end) byte ranges, from the message start, that fix the layout
 
 
 def _layout(buf, start, end):
@@ -88,7 +88,27 @@ def _layout(buf, start, end):
         counts.append(count)
         offsets.append(body + p - start)
         p += 8 * count
-    return _Layout(tuple(names), tuple(counts), tuple(offsets), np.array(sig, dtype=np.int64))
+    return _Layout(tuple(names), tuple(counts), tuple(offsets), _ranges(sig))
+
+
+def _ranges(offsets):
+    """Increasing byte offsets as (begin, end) ranges, joined across gaps of up to 3 bytes: the alignment padding
+    before a CDR u32, which writers fill with zeros (a message padded otherwise only gets a template of its own)."""
+    ranges = []
+    for o in offsets:
+        if ranges and o - ranges[-1][1] <= 3:
+            ranges[-1][1] = o + 1
+        else:
+            ranges.append([o, o + 1])
+    return tuple((b, e) for b, e in ranges)
+
+
+def _matching(rows, template, signature):
+    """(K,) bool: the rows (K, length) that equal the template bytes (length,) on every signature range."""
+    out = np.ones(len(rows), dtype=bool)
+    for b, e in signature:
+        out &= np.all(rows[:, b:e] == template[b:e], axis=1)
+    return out
 
 
 def _rows(arr, starts, length):
@@ -146,13 +166,15 @@ def decode_joint_states(buf, starts, ends, joint_names=None):
             pending = pending[1:]
             continue
         length = ends[i0] - starts[i0]
-        same = pending[ends[pending] - starts[pending] == length]
-        rows = _rows(arr, starts[same], length)
-        matches = np.all(rows[:, layout.signature] == arr[starts[i0] + layout.signature], axis=1)
-        match = same[matches]
+        same = np.flatnonzero(ends[pending] - starts[pending] == length)  # positions in pending
+        rows = _rows(arr, starts[pending[same]], length)
+        matches = _matching(rows, arr[starts[i0]:ends[i0]], layout.signature)
         if not matches.all():
-            rows = rows[matches]
-        pending = pending[~np.isin(pending, match)]
+            rows, same = rows[matches], same[matches]
+        match = pending[same]
+        rest = np.ones(len(pending), dtype=bool)
+        rest[same] = False
+        pending = pending[rest]
         if names is None:
             names = layout.names
         try:
@@ -186,20 +208,11 @@ def _assemble(pieces, errors, names):
         errors.sort()
         return JointStateArrays(tuple(names), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, n)),
                                 None, None, errors)
-    kept = np.concatenate([p[0] for p in pieces])
-    order = np.argsort(kept, kind="stable")
-    kept = kept[order]
-    stamp_ns = np.concatenate([p[1] for p in pieces])[order]
-    fields, present = [], []
-    for f in range(3):
-        has = [p[2][f] is not None for p in pieces]
-        if f and not any(has):
-            fields.append(None)
-            present.append(None)
-            continue
-        fields.append(np.concatenate([v if v is not None else np.full((len(p[0]), n), np.nan)
-                                      for p, v in ((p, p[2][f]) for p in pieces)])[order])
-        present.append(np.concatenate([np.full(len(p[0]), h) for p, h in zip(pieces, has)])[order])
+    if len(pieces) == 1:  # one layout: in input order already, every message has the fields it has
+        kept, stamp_ns, fields = pieces[0]
+        present = [None if v is None else np.ones(len(kept), dtype=bool) for v in fields]
+    else:
+        kept, stamp_ns, fields, present = _stack(pieces, n)
     bad = np.zeros(len(kept), dtype=bool)
     for field, values, has in zip(FIELDS, fields, present):
         if values is None:
@@ -215,6 +228,26 @@ def _assemble(pieces, errors, names):
         fields = [None if v is None else v[good] for v in fields]
     errors.sort()
     return JointStateArrays(tuple(names), kept, stamp_ns, fields[0], fields[1], fields[2], errors)
+
+
+def _stack(pieces, n):
+    """(kept, stamp_ns, fields, present) of several pieces, in input order: a field's rows are NaN (and not
+    present) for the pieces without it; a field no piece has is None."""
+    kept = np.concatenate([p[0] for p in pieces])
+    order = np.argsort(kept, kind="stable")
+    kept = kept[order]
+    stamp_ns = np.concatenate([p[1] for p in pieces])[order]
+    fields, present = [], []
+    for f in range(3):
+        has = [p[2][f] is not None for p in pieces]
+        if f and not any(has):
+            fields.append(None)
+            present.append(None)
+            continue
+        fields.append(np.concatenate([v if v is not None else np.full((len(p[0]), n), np.nan)
+                                      for p, v in ((p, p[2][f]) for p in pieces)])[order])
+        present.append(np.concatenate([np.full(len(p[0]), h) for p, h in zip(pieces, has)])[order])
+    return kept, stamp_ns, fields, present
 
 
 def joint_states_from_bytes(messages, joint_names=None):
