@@ -33,7 +33,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from types import SimpleNamespace
 
 import numpy as np
 from rclpy.serialization import serialize_message
@@ -43,7 +42,7 @@ from velkin_core import jacobian, load_robot
 from velkin_core.recording import RecordingAnalyzer
 from velkin_core.singularity import SingularityAnalyzer
 from velkin_msgs_adapters.bag_writer import BagWriter
-from velkin_nodes.commands.analyze import analyse_bag
+from velkin_nodes.commands.analyze import BagOptions, analyse_bag
 
 RATE = 500.0
 T0_NS = 1_700_000_000_000_000_000
@@ -109,9 +108,8 @@ def run_velkin(bag):
 
 def run_in_process(bag, robot):
     """(wall seconds, CPU seconds, samples) of the analysis of `velkin analyze` in this process (no start-up)."""
-    args = SimpleNamespace(bag=bag, joint_topic=None, wrench_topic=None, sigma_threshold=SIGMA, limit_margin=0.05, quiet=True)
     t0, c0 = time.perf_counter(), time.process_time()
-    summary, _ = analyse_bag(args, robot)
+    summary, _, _ = analyse_bag(bag, robot, BagOptions(sigma_threshold=SIGMA))
     return time.perf_counter() - t0, time.process_time() - c0, summary.values["samples"]
 
 
