@@ -183,12 +183,43 @@ def classes_into(measures, applies, singular, threshold, out):
 
 
 @kernel
+def diagonal_is_converged(A, k, c):
+    """Whether the diagonal of the symmetric A[:k, :k, c] (upper triangle) gives its eigenvalues to 1e-16 |D|
+    (D its diagonal): the off-diagonal part E is below 1e-16 |D| (Weyl: |lambda_i - a_ii| <= |E|), or every a_ii
+    is isolated from the other diagonal entries by delta_i >= 2 |E| and its row's off-diagonal norm r_i is small
+    enough that r_i^2 / (delta_i - |E|) <= 2 r_i^2 / delta_i <= 1e-16 |D| (the quadratic residual bound
+    |lambda - theta| <= |r|^2 / gap for the Rayleigh quotient theta = a_ii of e_i, gap >= delta_i - |E| by Weyl;
+    Parlett, The Symmetric Eigenvalue Problem, ch. 11). The second test saves the last sweep of a Jacobi
+    diagonalisation when the eigenvalues are apart, the first is the one left when they cluster.
+    Frobenius norms."""
+    off, diag = 0.0, 0.0
+    for p in range(k):
+        diag += A[p, p, c] * A[p, p, c]
+        for q in range(p + 1, k):
+            off += A[p, q, c] * A[p, q, c]
+    if off <= 1e-32 * diag:
+        return True
+    scale = 1e-16 * math.sqrt(diag)
+    E = math.sqrt(off)
+    for i in range(k):
+        row, delta = 0.0, np.inf
+        for j in range(k):
+            if j != i:
+                x = A[i, j, c] if i < j else A[j, i, c]
+                row += x * x
+                delta = min(delta, abs(A[i, i, c] - A[j, j, c]))
+        if delta < 2.0 * E or 2.0 * row > scale * delta:
+            return False
+    return True
+
+
+@kernel
 def jacobi_eigenvalues_block(A, k, rotation):
     """Diagonalise a block of symmetric matrices A (k, k, B), upper triangles, one matrix per last index, by cyclic
     Jacobi rotations (Golub & Van Loan, Matrix Computations, 4th ed., alg. 8.5.3): the eigenvalues are left on the
     diagonals (unsorted). rotation (2, B) is scratch. All B matrices take the same rotations' steps, so the loops
-    over the block run as vector instructions; sweeps go on until every off-diagonal part is below
-    1e-16 times its diagonal (quadratic convergence: 5 or 6 sweeps for 6x6), at most 16.
+    over the block run as vector instructions; sweeps go on until every diagonal gives its eigenvalues to
+    1e-16 times its norm (diagonal_is_converged; quadratic convergence: 4 to 6 sweeps for 6x6), at most 16.
 
     Each rotation zeroes a_pq: theta = (a_qq - a_pp) / (2 a_pq), t = sign(theta) / (|theta| + sqrt(theta^2 + 1)),
     computed as t = 2 a_pq sign(delta) / (|delta| + sqrt(delta^2 + 4 a_pq^2)), delta = a_qq - a_pp (0 when a_pq = 0);
@@ -200,12 +231,7 @@ def jacobi_eigenvalues_block(A, k, rotation):
     for _ in range(16):
         converged = True
         for c in range(B):
-            off, diag = 0.0, 0.0
-            for p in range(k):
-                diag += A[p, p, c] * A[p, p, c]
-                for q in range(p + 1, k):
-                    off += A[p, q, c] * A[p, q, c]
-            if off > 1e-32 * diag:
+            if not diagonal_is_converged(A, k, c):
                 converged = False
                 break
         if converged:
