@@ -37,24 +37,28 @@ def joint_motion(joint, qi):
 def link_poses_into(chain, q, count, poses):
     """T_0i (3, 4) of links 1..count into poses[0:count]: T_0i = T_0,i-1 T_i-1,i(q_i) (Spong eq. 3.13).
 
-    The local transform is written into poses[i], then multiplied by T_0,i-1 in place column by column
-    (column c of the product needs only column c of the local transform), so no scratch is needed.
+    Column c of the product needs only column c of the local transform L = AB + a C1 + b C2
+    (``joint_motion``), so each column of L is formed in registers and multiplied at once.
     """
     for i in range(count):
         joint = chain[i]
         a, b = joint_motion(joint, q[i])
-        L = poses[i]
-        for r in range(3):
-            for c in range(4):
-                L[r, c] = joint.AB[r, c] + a * joint.C1[r, c] + b * joint.C2[r, c]
+        AB, C1, C2, out = joint.AB, joint.C1, joint.C2, poses[i]
         if i == 0:
+            for r in range(3):
+                for c in range(4):
+                    out[r, c] = AB[r, c] + a * C1[r, c] + b * C2[r, c]
             continue
         P = poses[i - 1]
+        R00, R01, R02, R10, R11, R12, R20, R21, R22 = P[0, 0], P[0, 1], P[0, 2], P[1, 0], P[1, 1], P[1, 2], P[2, 0], P[2, 1], P[2, 2]
         for c in range(4):
-            l0, l1, l2 = L[0, c], L[1, c], L[2, c]
-            for r in range(3):
-                x = P[r, 0] * l0 + P[r, 1] * l1 + P[r, 2] * l2
-                L[r, c] = x + P[r, 3] if c == 3 else x
+            l0 = AB[0, c] + a * C1[0, c] + b * C2[0, c]
+            l1 = AB[1, c] + a * C1[1, c] + b * C2[1, c]
+            l2 = AB[2, c] + a * C1[2, c] + b * C2[2, c]
+            x0, x1, x2 = R00 * l0 + R01 * l1 + R02 * l2, R10 * l0 + R11 * l1 + R12 * l2, R20 * l0 + R21 * l1 + R22 * l2
+            if c == 3:
+                x0, x1, x2 = x0 + P[0, 3], x1 + P[1, 3], x2 + P[2, 3]
+            out[0, c], out[1, c], out[2, c] = x0, x1, x2
 
 
 @kernel
