@@ -84,7 +84,8 @@ class KinematicsWorkspace:
     """Buffers and the bound reference frame for one configuration at a time (Pinocchio's Data).
 
     ``jacobian(q)`` and ``pose(q)`` return the workspace's own arrays (overwritten by the next call):
-    the hot path allocates nothing. link, point, frame: as in ``jacobian``.
+    the hot path allocates nothing. link, point, frame: as in ``jacobian``. ``jacobian`` is bound per
+    workspace (``_bound_jacobian``), the kernel's arguments held in a closure.
     """
 
     def __init__(self, robot, frame="base", link=None, point=None):
@@ -98,6 +99,22 @@ class KinematicsWorkspace:
         q_type = any_layout(np.zeros(robot.n))
         self._jacobian = specialization(chain.jacobian_into, robot.chain, q_type, self.link, self._code, self._frames, self.J)
         self._pose = specialization(chain.reference_pose_kernel, robot.chain, q_type, self.link, self._frames)
+        self.jacobian = self._bound_jacobian()
+
+    def _bound_jacobian(self):
+        """``jacobian`` as a closure over the kernel's arguments: no attribute look-ups per call (~0.06 us of ~0.7)."""
+        entry, chain_, link, code, frames, J, check = self._jacobian, self.robot.chain, self.link, self._code, self._frames, self.J, self._q
+        ndarray, float64 = np.ndarray, _FLOAT
+
+        def jacobian(q):
+            """J (6, n) of the bound frame at q (n,); a wrong length or non-finite q raises VelkinError."""
+            if type(q) is not ndarray or q.dtype is not float64 or q.ndim != 1:
+                q = check(q)
+            if not entry(chain_, q, link, code, frames, J):
+                check(q)
+            return J
+
+        return jacobian
 
     def _q(self, q):
         """q checked and converted for the compiled kernels (a 1-D float array; they check its length and values)."""
@@ -105,14 +122,6 @@ class KinematicsWorkspace:
         if q.ndim != 1:
             raise VelkinError(f"q: expected one configuration of {self.robot.n} values, got shape {q.shape}")
         return q
-
-    def jacobian(self, q):
-        """J (6, n) of the bound frame at q (n,); a wrong length or non-finite q raises VelkinError."""
-        if type(q) is not np.ndarray or q.dtype is not _FLOAT or q.ndim != 1:
-            q = self._q(q)
-        if not self._jacobian(self.robot.chain, q, self.link, self._code, self._frames, self.J):
-            self.robot.check_q(q)
-        return self.J
 
     def pose(self, q=None):
         """T_0,ref (4, 4) of the reference point at q, or as left by the last ``jacobian`` call when q is None."""
