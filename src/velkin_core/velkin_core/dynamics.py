@@ -61,7 +61,7 @@ class DynamicsWorkspace:
     the default gravity, the tool transform, no tip wrench), the kernels' scratch and their compiled
     entry points for one configuration. The module's functions given this workspace return new
     arrays; its own methods ``rnea``, ``gravity_torques`` and ``mass_matrix`` (default gravity, no tip
-    wrench) return the workspace's buffers, overwritten by the next call, as Pinocchio's Data does.
+    wrench; bound per workspace, ``_bound_methods``) return the workspace's buffers, overwritten by the next call, as Pinocchio's Data does.
     Like Pinocchio's Data, a workspace serves one thread at a time.
     Raises VelkinError (``require_inertia``) if a link has no inertial parameters.
     """
@@ -84,28 +84,39 @@ class DynamicsWorkspace:
         self.rnea_into = specialization(rigid_body.rnea_into, chain, bodies, vec, vec, vec, self.boundary, poses, work, self.tau)
         self.gravity_into = specialization(rigid_body.gravity_into, chain, bodies, vec, self.boundary, poses, work, self.tau)
         self.mass_matrix_into = specialization(rigid_body.mass_matrix_into, chain, bodies, vec, poses, work, mats, self.M)
+        self.rnea, self.gravity_torques, self.mass_matrix = self._bound_methods()
 
-    def rnea(self, q, qd, qdd):
-        """tau (n,) of ``rnea`` at the default gravity without a tip wrench, into the workspace's buffer ``tau``."""
-        if (type(q) is type(qd) is type(qdd) is np.ndarray and q.dtype is qd.dtype is qdd.dtype is _FLOAT and q.ndim == qd.ndim == qdd.ndim == 1
-                and self.rnea_into(self.chain, self.bodies, q, qd, qdd, self.boundary, self.poses, self.work, self.tau)):
-            return self.tau  # the kernel checked the lengths and values
-        self.tau[:] = rnea(self.robot, *_single(self.robot, q, qd, qdd), workspace=self)  # converts, or raises naming the field
-        return self.tau
+    def _bound_methods(self):
+        """The methods ``rnea``, ``gravity_torques`` and ``mass_matrix``, bound per workspace as closures over the
+        kernels' arguments (no attribute look-ups per call: ~0.05 us of ~0.8)."""
+        robot, chain, bodies, boundary, poses, work, mats, tau, M = (
+            self.robot, self.chain, self.bodies, self.boundary, self.poses, self.work, self.mats, self.tau, self.M)
+        rnea_into, gravity_into, mass_matrix_into = self.rnea_into, self.gravity_into, self.mass_matrix_into
+        ndarray, float64 = np.ndarray, _FLOAT
 
-    def gravity_torques(self, q):
-        """g(q) (n,) of ``gravity_torques`` at the default gravity, into the workspace's buffer ``tau``."""
-        if type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1 and self.gravity_into(self.chain, self.bodies, q, self.boundary, self.poses, self.work, self.tau):
-            return self.tau
-        self.tau[:] = gravity_torques(self.robot, *_single(self.robot, q), workspace=self)
-        return self.tau
+        def rnea_method(q, qd, qdd):
+            """tau (n,) of ``rnea`` at the default gravity without a tip wrench, into the workspace's buffer ``tau``."""
+            if (type(q) is type(qd) is type(qdd) is ndarray and q.dtype is qd.dtype is qdd.dtype is float64 and q.ndim == qd.ndim == qdd.ndim == 1
+                    and rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau)):
+                return tau  # the kernel checked the lengths and values
+            tau[:] = rnea(robot, *_single(robot, q, qd, qdd), workspace=self)  # converts, or raises naming the field
+            return tau
 
-    def mass_matrix(self, q):
-        """M(q) (n, n) of ``mass_matrix``, into the workspace's buffer ``M``."""
-        if type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1 and self.mass_matrix_into(self.chain, self.bodies, q, self.poses, self.work, self.mats, self.M):
-            return self.M
-        self.M[:] = mass_matrix(self.robot, *_single(self.robot, q), workspace=self)
-        return self.M
+        def gravity_torques_method(q):
+            """g(q) (n,) of ``gravity_torques`` at the default gravity, into the workspace's buffer ``tau``."""
+            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and gravity_into(chain, bodies, q, boundary, poses, work, tau):
+                return tau
+            tau[:] = gravity_torques(robot, *_single(robot, q), workspace=self)
+            return tau
+
+        def mass_matrix_method(q):
+            """M(q) (n, n) of ``mass_matrix``, into the workspace's buffer ``M``."""
+            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and mass_matrix_into(chain, bodies, q, poses, work, mats, M):
+                return M
+            M[:] = mass_matrix(robot, *_single(robot, q), workspace=self)
+            return M
+
+        return rnea_method, gravity_torques_method, mass_matrix_method
 
 
 def _single(robot, *vectors):
