@@ -183,6 +183,8 @@ def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
         J = np.empty((q.shape[0], 6, robot.n))
         T = np.empty((q.shape[0], 3, 4))
         chain.jacobian_batch(robot.chain, q, k, target, code, J, T)
+        if not with_pose:
+            return J
         T = _homogeneous(T)
     if with_pose and point is not None:
         T[..., :3, 3] -= T[..., :3, :3] @ np.asarray(point, dtype=float)  # the frame's origin, as documented
