@@ -82,7 +82,7 @@ class DynamicsWorkspace:
         self.tau, self.M = np.zeros(n), np.zeros((n, n))
         vec, chain, bodies = any_layout(self.zeros), robot.chain, self.bodies
         self.rnea_into = specialization(rigid_body.rnea_into, chain, bodies, vec, vec, vec, self.boundary, poses, work, self.tau)
-        self.gravity_into = specialization(rigid_body.gravity_into, chain, bodies, vec, self.boundary, poses, work, self.tau)
+        self.gravity_into = specialization(rigid_body.gravity_into, chain, bodies, vec, self.boundary, poses, self.tau)
         self.mass_matrix_into = specialization(rigid_body.mass_matrix_into, chain, bodies, vec, poses, work, mats, self.M)
         self.rnea, self.gravity_torques, self.mass_matrix = self._bound_methods()
 
@@ -104,7 +104,7 @@ class DynamicsWorkspace:
 
         def gravity_torques_method(q):
             """g(q) (n,) of ``gravity_torques`` at the default gravity, into the workspace's buffer ``tau``."""
-            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and gravity_into(chain, bodies, q, boundary, poses, work, tau):
+            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and gravity_into(chain, bodies, q, boundary, poses, tau):
                 return tau
             tau[:] = gravity_torques(robot, *_single(robot, q), workspace=self)
             return tau
@@ -207,18 +207,19 @@ def rnea(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, frame="base", workspac
 def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
     """g(q) (n,) or (N, n): the torques that hold the arm still against gravity (gravity compensation).
 
-    RNEA at rest, tau_i = S_i . sum_{j>=i} [-m_j gravity; c_j x (-m_j gravity)] (``rigid_body.gravity_into``).
+    RNEA at rest, tau_i = S_i . sum_{j>=i} [-m_j gravity; c_j x (-m_j gravity)], the weights' moment about joint i's
+    axis (``rigid_body.gravity_into``).
     """
     ws, buffers = _workspace(robot, workspace)
     boundary = _boundary(ws, gravity)
     if _ready(ws, q):
         tau = np.empty(ws.shape)
-        if ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], buffers[1], tau):
+        if ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], tau):
             return tau
     q = np.ascontiguousarray(robot.check_q(q))
     tau = np.empty(q.shape)
     if q.ndim == 1:
-        ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], buffers[1], tau)
+        ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], tau)
     else:
         rigid_body.gravity_batch(robot.chain, ws.bodies, q, boundary, tau)
     return tau

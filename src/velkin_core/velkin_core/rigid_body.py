@@ -243,29 +243,35 @@ def velocities_into(S, qd, V, Sd):
 
 
 @kernel
-def gravity_into(chain, bodies, q, boundary, poses, work, tau):
-    """g(q) (n,): RNEA at rest (Featherstone 2008 sec. 5.3 with V = 0, A = [-gravity; 0]).
+def gravity_into(chain, bodies, q, boundary, poses, tau):
+    """g(q) (n,): RNEA at rest (Featherstone 2008 sec. 5.3 with V = 0, A = [-gravity; 0]), in one inward pass.
 
-    The force of link j is its weight held up, f_j = [-m_j gravity; c_j x (-m_j gravity)] (c_j its
-    centre of mass in the base frame); F_i = sum_{j>=i} f_j, tau_i = S_i . F_i. False unless q is valid.
+    Link j's weight held up is the force w_j = -m_j gravity at its centre of mass c_j (base frame);
+    links i..n together need F_i = sum_{j>=i} w_j and the moment N_i = sum_{j>=i} c_j x w_j about the
+    base origin. tau_i = S_i . [F_i; N_i]: with S_i = [o_i x z_i; z_i] (revolute, z_i the axis and o_i
+    a point on it, base frame) that is z_i . (N_i - o_i x F_i), the moment about the joint axis
+    (Craig eq. 6.52); prismatic, S_i = [z_i; 0]: z_i . F_i. False unless q is valid.
     """
     if not valid_q(chain, q):
         return False
     n = chain.shape[0]
     gravity = boundary[0].gravity
     link_poses_into(chain, q, n, poses)
-    S, F = work[SCREW], work[FORCE]
-    screws_into(chain, poses, n, S)
-    for r in range(6):
-        F[n, r] = 0.0
+    F, N = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     for i in range(n - 1, -1, -1):
-        m, c = bodies[i].mass, com_in_base(bodies[i], poses[i])
+        joint, P = chain[i], poses[i]
+        m, c = bodies[i].mass, com_in_base(bodies[i], P)
         weight = (-m * gravity[0], -m * gravity[1], -m * gravity[2])
         moment = cross(c, weight)
-        for r in range(3):
-            F[i, r] = F[i + 1, r] + weight[r]
-            F[i, 3 + r] = F[i + 1, 3 + r] + moment[r]
-        tau[i] = dot6(S[i], F[i])
+        F = (F[0] + weight[0], F[1] + weight[1], F[2] + weight[2])
+        N = (N[0] + moment[0], N[1] + moment[1], N[2] + moment[2])
+        z = rotate(P, joint.axis)
+        if joint.revolute:
+            o = rotate(P, joint.point)
+            oF = cross((o[0] + P[0, 3], o[1] + P[1, 3], o[2] + P[2, 3]), F)
+            tau[i] = z[0] * (N[0] - oF[0]) + z[1] * (N[1] - oF[1]) + z[2] * (N[2] - oF[2])
+        else:
+            tau[i] = z[0] * F[0] + z[1] * F[1] + z[2] * F[2]
     return True
 
 
@@ -418,9 +424,9 @@ def rnea_batch(chain, bodies, Q, Qd, Qdd, boundary, tau):
 @kernel
 def gravity_batch(chain, bodies, Q, boundary, tau):
     """g (N, n) of ``gravity_into`` for each row of Q."""
-    poses, work, _ = scratch(chain.shape[0])
+    poses, _, _ = scratch(chain.shape[0])
     for k in range(Q.shape[0]):
-        gravity_into(chain, bodies, Q[k], boundary, poses, work, tau[k])
+        gravity_into(chain, bodies, Q[k], boundary, poses, tau[k])
 
 
 @kernel
