@@ -21,7 +21,7 @@ from .jit import kernel
 BASE, TOOL, SPACE = 0, 1, 2
 
 
-@kernel
+@kernel(inline=True)
 def joint_motion(joint, qi):
     """(a, b) with T_{i-1,i}(q_i) = AB + a AKB + b AK^2B (model docstring).
 
@@ -33,7 +33,7 @@ def joint_motion(joint, qi):
     return qi, 0.0
 
 
-@kernel
+@kernel(inline=True)
 def link_poses_into(chain, q, count, poses):
     """T_0i (3, 4) of links 1..count into poses[0:count]: T_0i = T_0,i-1 T_i-1,i(q_i) (Spong eq. 3.13).
 
@@ -61,7 +61,7 @@ def link_poses_into(chain, q, count, poses):
             out[0, c], out[1, c], out[2, c] = x0, x1, x2
 
 
-@kernel
+@kernel(inline=True)
 def compose_into(A, B, out):
     """out = A B for rigid transforms as (3, 4) top rows: [R_A R_B | R_A p_B + p_A] (Spong eq. 2.65). out aliases neither."""
     for r in range(3):
@@ -72,7 +72,7 @@ def compose_into(A, B, out):
             out[r, c] = x
 
 
-@kernel
+@kernel(inline=True)
 def reference_pose_into(poses, link, target, out):
     """T_0,ref = T_0,link target (3, 4); the base (link 0) is the identity, so T_0,ref = target there."""
     if link == 0:
@@ -83,7 +83,7 @@ def reference_pose_into(poses, link, target, out):
         compose_into(poses[link - 1], target, out)
 
 
-@kernel
+@kernel(inline=True)
 def jacobian_columns_into(chain, poses, link, ref, frame, J):
     """Geometric Jacobian (6, n) about the origin of ref = T_0,ref (3, 4), from link poses T_0i.
 
@@ -128,7 +128,7 @@ def jacobian_columns_into(chain, poses, link, ref, frame, J):
         J[3, i], J[4, i], J[5, i] = w0, w1, w2
 
 
-@kernel
+@kernel(inline=True)
 def valid_q(chain, q):
     """True if q holds one finite value per joint of the chain."""
     if q.shape[0] != chain.shape[0]:

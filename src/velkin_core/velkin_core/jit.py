@@ -24,12 +24,20 @@ import numba
 _OPTIONS = {"nogil": True, "error_model": "numpy", "boundscheck": False}
 
 
-def kernel(function):
-    """Compile ``function`` with numba (nopython, nogil), cached on disk where any cache can be written."""
+def kernel(function=None, *, inline=False):
+    """Compile ``function`` with numba (nopython, nogil), cached on disk where any cache can be written.
+
+    ``@kernel(inline=True)`` marks a small helper that other kernels call: numba inlines its body into
+    each caller (``inline="always"``), so that LLVM optimises across the call and no array reference
+    counts are taken for it; it stays callable from Python as well.
+    """
+    if function is None:
+        return lambda f: kernel(f, inline=inline)
+    options = dict(_OPTIONS, inline="always") if inline else _OPTIONS
     try:
-        return numba.njit(cache=True, **_OPTIONS)(function)
+        return numba.njit(cache=True, **options)(function)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return numba.njit(cache=False, **_OPTIONS)(function)
+        return numba.njit(cache=False, **options)(function)
 
 
 def any_layout(array):

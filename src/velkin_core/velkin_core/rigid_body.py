@@ -30,13 +30,13 @@ BOUNDARY_DTYPE = np.dtype([("gravity", "f8", 3), ("tool", "f8", (3, 4)), ("wrenc
 SCREW, TWIST, ACCEL, FORCE = 0, 1, 2, 3
 
 
-@kernel
+@kernel(inline=True)
 def cross(a, b):
     """a x b of two 3-vectors (arrays or tuples), as a tuple."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@kernel
+@kernel(inline=True)
 def rotate(P, x):
     """R x for the rotation R of a (3, 4) pose P = [R | p]."""
     return (
@@ -46,7 +46,7 @@ def rotate(P, x):
     )
 
 
-@kernel
+@kernel(inline=True)
 def rotate_back(P, x):
     """R^T x for the rotation R of a (3, 4) pose P = [R | p]."""
     return (
@@ -56,31 +56,31 @@ def rotate_back(P, x):
     )
 
 
-@kernel
+@kernel(inline=True)
 def dot6(a, b):
     """a . b of two 6-vectors (a motion and a force: the power; tau_i = S_i . F_i)."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 
 
-@kernel
+@kernel(inline=True)
 def screws_into(chain, poses, count, S):
     """S (n, 6): joint screws S_i = column i of the space Jacobian (chain.jacobian_columns_into), zero for i >= count."""
     jacobian_columns_into(chain, poses, count, poses[0], SPACE, S.T)
 
 
-@kernel
+@kernel(inline=True)
 def row(X, i):
     """Row i of a (k, 6) array as a 6-tuple."""
     return (X[i, 0], X[i, 1], X[i, 2], X[i, 3], X[i, 4], X[i, 5])
 
 
-@kernel
+@kernel(inline=True)
 def add_scaled(X, Y, y):
     """X + y Y for 6-vectors (tuples or arrays), as a tuple."""
     return (X[0] + y * Y[0], X[1] + y * Y[1], X[2] + y * Y[2], X[3] + y * Y[3], X[4] + y * Y[4], X[5] + y * Y[5])
 
 
-@kernel
+@kernel(inline=True)
 def motion_cross(V, M):
     """V x M for motions V = [v; w], M = [v_M; w_M]: [w x v_M + v x w_M; w x w_M], a 6-tuple
     (crm(V) M, Featherstone 2008 eq. 2.31; Lynch & Park's ad_V M, sec. 8.2)."""
@@ -89,7 +89,7 @@ def motion_cross(V, M):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2], c[0], c[1], c[2])
 
 
-@kernel
+@kernel(inline=True)
 def force_cross(V, h):
     """V x* h for a motion V = [v; w] and a force h = [f; n]: [w x f; w x n + v x f], a 6-tuple (crf(V) h, Featherstone 2008 eq. 2.32)."""
     w, f = (V[3], V[4], V[5]), (h[0], h[1], h[2])
@@ -97,7 +97,7 @@ def force_cross(V, h):
     return (a[0], a[1], a[2], b[0] + c[0], b[1] + c[1], b[2] + c[2])
 
 
-@kernel
+@kernel(inline=True)
 def matrix_times(I, x):
     """I x for a 3x3 array I and a 3-vector x, as a tuple."""
     return (
@@ -107,14 +107,14 @@ def matrix_times(I, x):
     )
 
 
-@kernel
+@kernel(inline=True)
 def com_in_base(body, P):
     """The centre of mass c = R c_i + o of a link at pose P = T_0i = [R | o], base frame."""
     Rc = rotate(P, body.com)
     return (Rc[0] + P[0, 3], Rc[1] + P[1, 3], Rc[2] + P[2, 3])
 
 
-@kernel
+@kernel(inline=True)
 def body_in_base(body, P):
     """(m, c, I) of a link at pose P = T_0i = [R | o]: mass, centre of mass (``com_in_base``) and the inertia about
     it in base axes, I = R I_i R^T (Featherstone 2008 sec. 2.13), as the tuple (xx, xy, xz, yy, yz, zz).
@@ -127,7 +127,7 @@ def body_in_base(body, P):
     return body.mass, com_in_base(body, P), (x[0], x[1], x[2], y[1], y[2], z[2])
 
 
-@kernel
+@kernel(inline=True)
 def inertia_times(m, c, I, V):
     """Phi V: the momentum [p; L] (6-tuple, base origin, base axes) of a body (m, c, I of ``body_in_base``) moving with V = [v; w].
 
@@ -145,7 +145,7 @@ def inertia_times(m, c, I, V):
     )
 
 
-@kernel
+@kernel(inline=True)
 def spatial_inertia_into(body, P, Phi):
     """Phi (6, 6) of a link in base coordinates about the base origin (Featherstone 2008 eq. 2.63, rows [f; n]):
     [[m 1, -[h]], [[h], I + m (|c|^2 1 - c c^T)]] with h = m c (``body_in_base``: m, c, I)."""
@@ -171,7 +171,7 @@ def spatial_inertia_into(body, P, Phi):
             Phi[3 + k, 3 + r] += value
 
 
-@kernel
+@kernel(inline=True)
 def nonzero(x):
     """True if any entry of x is not 0."""
     for v in x:
@@ -180,7 +180,7 @@ def nonzero(x):
     return False
 
 
-@kernel
+@kernel(inline=True)
 def tip_force(T, base, tool):
     """The tip wrench at the tool origin, ``base`` [f_b; n_b] in base axes plus ``tool`` [f_t; n_t] in tool axes, as a
     force about the base origin, base axes: f = f_b + R f_t, n = n_b + R n_t + p x f with T_0,tool = [R | p]
@@ -229,7 +229,7 @@ def rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
     return True
 
 
-@kernel
+@kernel(inline=True)
 def velocities_into(S, qd, V, Sd):
     """Link twists V_i = sum_{j<=i} S_j qd_j and screw rates S_dot_i = V_i x S_i (= V_i-1 x S_i, S_i x S_i = 0), rows of (n, 6)."""
     twist = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
