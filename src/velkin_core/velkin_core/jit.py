@@ -27,12 +27,20 @@ _OPTIONS = {"nogil": True, "error_model": "numpy", "boundscheck": False}
 _KERNELS = []  # every kernel's dispatcher, for ``compilations``
 
 
-def kernel(function):
-    """Compile ``function`` with numba (nopython, nogil), cached on disk where any cache can be written."""
+def kernel(function=None, *, inline=False):
+    """Compile ``function`` with numba (nopython, nogil), cached on disk where any cache can be written.
+
+    ``@kernel(inline=True)`` marks a small helper that other kernels call: numba inlines its body into
+    each caller (``inline="always"``), so that LLVM optimises across the call and no array reference
+    counts are taken for it; it stays callable from Python as well.
+    """
+    if function is None:
+        return lambda f: kernel(f, inline=inline)
+    options = dict(_OPTIONS, inline="always") if inline else _OPTIONS
     try:
-        dispatcher = numba.njit(cache=True, **_OPTIONS)(function)
+        dispatcher = numba.njit(cache=True, **options)(function)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        dispatcher = numba.njit(cache=False, **_OPTIONS)(function)
+        dispatcher = numba.njit(cache=False, **options)(function)
     _KERNELS.append(dispatcher)
     return dispatcher
 
