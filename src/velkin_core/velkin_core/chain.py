@@ -129,14 +129,18 @@ def jacobian_columns_into(chain, poses, link, ref, frame, J):
 
 
 @kernel(inline=True)
-def valid_q(chain, q):
-    """True if q holds one finite value per joint of the chain."""
-    if q.shape[0] != chain.shape[0]:
-        return False
-    for v in q:
+def all_finite(x):
+    """True if every value of the 1-D array x is finite."""
+    for v in x:
         if not math.isfinite(v):
             return False
     return True
+
+
+@kernel(inline=True)
+def valid_q(chain, q):
+    """True if q holds one finite value per joint of the chain."""
+    return q.shape[0] == chain.shape[0] and all_finite(q)
 
 
 @kernel

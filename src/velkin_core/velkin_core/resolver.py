@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .chain import BASE, TOOL, jacobian_into, reference_pose_into
+from .chain import BASE, TOOL, all_finite, jacobian_into, reference_pose_into
 from .checks import finite_vector, positive, rigid_transform
 from .errors import VelkinError
 from .jdot import jacobian_dot
@@ -453,7 +453,7 @@ def resolve_step(chain, q, xi, dt, frame, poses, mats, vecs, index, flags):
             for i in range(n):
                 qdot[i] = scale * a[i]
             saturated = _hold(qdot, lo, hi, qdot, free)
-        elif redundancy == 1 and _finite(hi) and _finite(lo):
+        elif redundancy == 1 and all_finite(hi) and all_finite(lo):
             null = vecs[_SECONDARY, :n]  # D v_r, the one null-space direction
             largest = 0.0
             for i in range(n):
@@ -477,14 +477,6 @@ def resolve_step(chain, q, xi, dt, frame, poses, mats, vecs, index, flags):
         flags[_SATURATED, i] = not free[i]
     status = _SCALED if scale < 1.0 else _LIMITED if saturated else _DAMPED if lambda2 > 0.0 else _OK
     return status, scale, math.sqrt(lambda2)
-
-
-@kernel
-def _finite(x):
-    for v in x:
-        if not math.isfinite(v):
-            return False
-    return True
 
 
 @kernel
