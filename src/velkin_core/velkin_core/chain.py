@@ -22,6 +22,32 @@ BASE, TOOL, SPACE = 0, 1, 2
 
 
 @kernel(inline=True)
+def cross(a, b):
+    """a x b of two 3-vectors (arrays or tuples), as a tuple (Spong eq. 4.8)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@kernel(inline=True)
+def rotate(P, x):
+    """R x for the rotation R of a (3, 4) pose P = [R | p]."""
+    return (
+        P[0, 0] * x[0] + P[0, 1] * x[1] + P[0, 2] * x[2],
+        P[1, 0] * x[0] + P[1, 1] * x[1] + P[1, 2] * x[2],
+        P[2, 0] * x[0] + P[2, 1] * x[1] + P[2, 2] * x[2],
+    )
+
+
+@kernel(inline=True)
+def rotate_back(P, x):
+    """R^T x for the rotation R of a (3, 4) pose P = [R | p]."""
+    return (
+        P[0, 0] * x[0] + P[1, 0] * x[1] + P[2, 0] * x[2],
+        P[0, 1] * x[0] + P[1, 1] * x[1] + P[2, 1] * x[2],
+        P[0, 2] * x[0] + P[1, 2] * x[1] + P[2, 2] * x[2],
+    )
+
+
+@kernel(inline=True)
 def joint_motion(joint, qi):
     """(a, b) with T_{i-1,i}(q_i) = AB + a AKB + b AK^2B (model docstring).
 
@@ -101,31 +127,17 @@ def jacobian_columns_into(chain, poses, link, ref, frame, J):
                 J[r, i] = 0.0
             continue
         joint, P = chain[i], poses[i]
-        z0 = P[0, 0] * joint.axis[0] + P[0, 1] * joint.axis[1] + P[0, 2] * joint.axis[2]
-        z1 = P[1, 0] * joint.axis[0] + P[1, 1] * joint.axis[1] + P[1, 2] * joint.axis[2]
-        z2 = P[2, 0] * joint.axis[0] + P[2, 1] * joint.axis[1] + P[2, 2] * joint.axis[2]
+        z = rotate(P, joint.axis)
         if joint.revolute:
-            dx = px - (P[0, 0] * joint.point[0] + P[0, 1] * joint.point[1] + P[0, 2] * joint.point[2] + P[0, 3])
-            dy = py - (P[1, 0] * joint.point[0] + P[1, 1] * joint.point[1] + P[1, 2] * joint.point[2] + P[1, 3])
-            dz = pz - (P[2, 0] * joint.point[0] + P[2, 1] * joint.point[1] + P[2, 2] * joint.point[2] + P[2, 3])
-            v0, v1, v2 = z1 * dz - z2 * dy, z2 * dx - z0 * dz, z0 * dy - z1 * dx
-            w0, w1, w2 = z0, z1, z2
+            o = rotate(P, joint.point)
+            v = cross(z, (px - (o[0] + P[0, 3]), py - (o[1] + P[1, 3]), pz - (o[2] + P[2, 3])))
+            w = z
         else:
-            v0, v1, v2 = z0, z1, z2
-            w0, w1, w2 = 0.0, 0.0, 0.0
-        if frame == TOOL:  # R^T x: the columns of R dotted with x
-            v0, v1, v2 = (
-                ref[0, 0] * v0 + ref[1, 0] * v1 + ref[2, 0] * v2,
-                ref[0, 1] * v0 + ref[1, 1] * v1 + ref[2, 1] * v2,
-                ref[0, 2] * v0 + ref[1, 2] * v1 + ref[2, 2] * v2,
-            )
-            w0, w1, w2 = (
-                ref[0, 0] * w0 + ref[1, 0] * w1 + ref[2, 0] * w2,
-                ref[0, 1] * w0 + ref[1, 1] * w1 + ref[2, 1] * w2,
-                ref[0, 2] * w0 + ref[1, 2] * w1 + ref[2, 2] * w2,
-            )
-        J[0, i], J[1, i], J[2, i] = v0, v1, v2
-        J[3, i], J[4, i], J[5, i] = w0, w1, w2
+            v, w = z, (0.0, 0.0, 0.0)
+        if frame == TOOL:
+            v, w = rotate_back(ref, v), rotate_back(ref, w)
+        J[0, i], J[1, i], J[2, i] = v
+        J[3, i], J[4, i], J[5, i] = w
 
 
 @kernel(inline=True)

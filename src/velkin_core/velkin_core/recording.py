@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .chain import rotate
 from .checks import positive
 from .errors import VelkinError
 from .jit import kernel
@@ -134,17 +135,8 @@ def tool_motion_into(J, T, qd, F, tool_axes, speed, angular_speed, tau):
         angular_speed[k] = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
         f0, f1, f2, m0, m1, m2 = F[k, 0], F[k, 1], F[k, 2], F[k, 3], F[k, 4], F[k, 5]
         if tool_axes:
-            R = T[k]
-            f0, f1, f2 = (
-                R[0, 0] * f0 + R[0, 1] * f1 + R[0, 2] * f2,
-                R[1, 0] * f0 + R[1, 1] * f1 + R[1, 2] * f2,
-                R[2, 0] * f0 + R[2, 1] * f1 + R[2, 2] * f2,
-            )
-            m0, m1, m2 = (
-                R[0, 0] * m0 + R[0, 1] * m1 + R[0, 2] * m2,
-                R[1, 0] * m0 + R[1, 1] * m1 + R[1, 2] * m2,
-                R[2, 0] * m0 + R[2, 1] * m1 + R[2, 2] * m2,
-            )
+            f0, f1, f2 = rotate(T[k], (f0, f1, f2))
+            m0, m1, m2 = rotate(T[k], (m0, m1, m2))
         for j in range(n):
             tau[k, j] = Jk[0, j] * f0 + Jk[1, j] * f1 + Jk[2, j] * f2 + Jk[3, j] * m0 + Jk[4, j] * m1 + Jk[5, j] * m2
 

@@ -15,7 +15,7 @@ S_i. Per-link vectors are rows of ``work`` (4, n + 1, 6); spatial 6x6 matrices l
 
 import numpy as np
 
-from .chain import SPACE, TOOL, compose_into, jacobian_columns_into, jacobian_into, link_poses_into, reference_pose_into, valid_q
+from .chain import cross, rotate, rotate_back, SPACE, TOOL, compose_into, jacobian_columns_into, jacobian_into, link_poses_into, reference_pose_into, valid_q
 from .jit import kernel
 
 #: Inertial parameters of one link: mass (kg), centre of mass c (m) and inertia I_c about it (kg m^2), link frame.
@@ -28,32 +28,6 @@ BOUNDARY_DTYPE = np.dtype([("gravity", "f8", 3), ("tool", "f8", (3, 4)), ("wrenc
 
 #: ``work`` rows: joint screws S_i, link twists V_i, spatial accelerations A_i (or S_dot_i), net forces F_i.
 SCREW, TWIST, ACCEL, FORCE = 0, 1, 2, 3
-
-
-@kernel(inline=True)
-def cross(a, b):
-    """a x b of two 3-vectors (arrays or tuples), as a tuple."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-@kernel(inline=True)
-def rotate(P, x):
-    """R x for the rotation R of a (3, 4) pose P = [R | p]."""
-    return (
-        P[0, 0] * x[0] + P[0, 1] * x[1] + P[0, 2] * x[2],
-        P[1, 0] * x[0] + P[1, 1] * x[1] + P[1, 2] * x[2],
-        P[2, 0] * x[0] + P[2, 1] * x[1] + P[2, 2] * x[2],
-    )
-
-
-@kernel(inline=True)
-def rotate_back(P, x):
-    """R^T x for the rotation R of a (3, 4) pose P = [R | p]."""
-    return (
-        P[0, 0] * x[0] + P[1, 0] * x[1] + P[2, 0] * x[2],
-        P[0, 1] * x[0] + P[1, 1] * x[1] + P[2, 1] * x[2],
-        P[0, 2] * x[0] + P[1, 2] * x[1] + P[2, 2] * x[2],
-    )
 
 
 @kernel(inline=True)
