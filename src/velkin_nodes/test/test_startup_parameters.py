@@ -19,6 +19,9 @@ from velkin_nodes.twist_resolver import TwistResolver
 from velkin_nodes.wrench_to_torque import WrenchToTorque
 
 UR5E = ["-p", "robot:=ur5e"]
+# s: a process still running after this ran instead of refusing (a refusal takes ~1 s; a loaded 2-core machine beside
+# other ROS traffic has been seen to need 20)
+RUN_LIMIT = 90
 
 # (node, ros arguments, parameter named, text the message must contain)
 REFUSED = [
@@ -75,7 +78,7 @@ def run_all(cases, tmp_path, ros_domain_id):
         k, (node, args) = k_case
         cmd = command(node) + ["--ros-args", "-r", f"__ns:=/t{os.getpid()}_startup_{k}", *args]
         try:
-            proc = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=20)
+            proc = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=RUN_LIMIT)
         except subprocess.TimeoutExpired as e:  # it ran instead of refusing its parameters
             return None, (e.stderr or b"").decode() if isinstance(e.stderr, bytes) else (e.stderr or "")
         return proc.returncode, proc.stderr
