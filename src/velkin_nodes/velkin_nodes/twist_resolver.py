@@ -22,6 +22,7 @@ frame, since damping and limit redistribution mix angular into linear motion. Th
 publishing: a non-finite result becomes zero and |qdot| is clipped to the (scaled) velocity limits.
 """
 
+import array
 import math
 import time
 
@@ -199,9 +200,16 @@ class TwistResolver(VelkinNode):
         elif self.q is not None and len(self.q) != robot.n:
             self.q = None
         self.names = list(robot.joint_names)
-        # Built once per model, refilled each step (what is published is checked finite before).
-        self._command_msg = JointState(name=self.names)
-        self._state_msg = JointState(name=self.names)
+        self._vmin = -self.vmax
+        # Built once per model, refilled in place each step through numpy views of their position / velocity arrays
+        # (what is published is checked finite before).
+        self._command_msg, self._command_views = self._joint_state_msg(robot.n)
+        self._state_msg, self._state_views = self._joint_state_msg(robot.n)
+
+    def _joint_state_msg(self, n):
+        """A JointState with the chain's names and (position, velocity) as numpy views of its own arrays."""
+        msg = JointState(name=self.names, position=array.array("d", bytes(8 * n)), velocity=array.array("d", bytes(8 * n)))
+        return msg, (np.frombuffer(msg.position, dtype=float), np.frombuffer(msg.velocity, dtype=float))
 
     def _initial_positions(self, robot):
         if self.p.initial_positions:
@@ -285,7 +293,10 @@ class TwistResolver(VelkinNode):
 
     def _integrate(self):
         """The simulated arm: joint_states at q (with the velocity it moves at), then q advances by qdot dt."""
-        self.pub_joint_states.publish(self._joint_state(self._state_msg, self.q, self.qdot))
+        position, velocity = self._state_views
+        position[:] = self.q
+        velocity[:] = self.qdot
+        self.pub_joint_states.publish(self._stamped(self._state_msg))
         self.q = np.clip(self.q + self.qdot * self.dt, self.robot.lower, self.robot.upper)
         self.q_time = time.monotonic()
 
@@ -327,11 +338,12 @@ class TwistResolver(VelkinNode):
                 self.counters["resolved"] += 1
         if qdot is None:
             qdot = np.zeros(robot.n)
-        elif not np.all(np.isfinite(qdot)):
+        elif not (math.isfinite(np.add.reduce(qdot)) or np.isfinite(qdot).all()):  # a finite sum: all finite
             self.drop("non_finite", "the resolver returned a non-finite velocity; commanding zero")
             qdot = np.zeros(robot.n)
         else:
-            qdot = np.clip(qdot, -self.vmax, self.vmax)  # safety net: the resolver already keeps these
+            # Safety net (the resolver already keeps these): np.clip's two ufuncs without its wrapper's cost.
+            qdot = np.minimum(np.maximum(qdot, self._vmin), self.vmax)
         self.qdot = qdot
         self.status = status
         self._publish(qdot)
@@ -340,27 +352,31 @@ class TwistResolver(VelkinNode):
         self._publish_status(now)
 
     def _stamp(self):
-        """The node-clock time of this step (one clock read per step for all its messages)."""
+        """The node-clock time of this step (one clock read per step for all its messages), as (sec, nanosec)."""
         if self._step_stamp is None:
-            self._step_stamp = self.get_clock().now().to_msg()
+            clock = self.get_clock().handle
+            with clock:
+                self._step_stamp = divmod(clock.get_now().nanoseconds, 1_000_000_000)
         return self._step_stamp
 
-    def _joint_state(self, msg, position, velocity):
-        msg.header.stamp = self._stamp()
-        msg.position = position.tolist()
-        msg.velocity = velocity.tolist()
+    def _stamped(self, msg):
+        stamp = msg.header.stamp
+        stamp.sec, stamp.nanosec = self._stamp()
         return msg
 
     def _publish(self, qdot):
-        target = self.q + qdot * self.dt
+        position, velocity = self._command_views
+        np.multiply(qdot, self.dt, out=position)
+        np.add(self.q, position, out=position)  # target = q + qdot dt
+        velocity[:] = qdot
         self._step_stamp = None
-        self.pub_command.publish(self._joint_state(self._command_msg, target, qdot))
+        self.pub_command.publish(self._stamped(self._command_msg))
         self.counters["published"] += 1
         if self.pub_velocity is not None:
             self.pub_velocity.publish(velocities_to_multiarray(qdot))
         if self.pub_trajectory is not None:
             # Stamp zero: joint_trajectory_controller starts it on receipt.
-            self.pub_trajectory.publish(samples_to_joint_trajectory(self.names, [self.dt], [target], [qdot]))
+            self.pub_trajectory.publish(samples_to_joint_trajectory(self.names, [self.dt], [position], [qdot]))
 
     def _publish_status(self, now):
         if self.status == self._published_status and now - self._last_status_pub < self.p.status_period:
