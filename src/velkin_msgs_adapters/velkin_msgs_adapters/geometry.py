@@ -38,7 +38,10 @@ def _finite(values, labels):
 
 
 def _pair_to_array(a, b, labels):
-    return _finite((a.x, a.y, a.z, b.x, b.y, b.z), labels)
+    values = (a.x, a.y, a.z, b.x, b.y, b.z)
+    if math.isfinite(sum(values)):  # a finite sum has finite terms; else _finite finds the culprit (or an overflow)
+        return np.array(values)
+    return _finite(values, labels)
 
 
 def _six(xi, what):

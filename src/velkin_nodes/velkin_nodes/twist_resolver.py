@@ -293,11 +293,12 @@ class TwistResolver(VelkinNode):
 
     def _integrate(self):
         """The simulated arm: joint_states at q (with the velocity it moves at), then q advances by qdot dt."""
-        position, velocity = self._state_views
-        position[:] = self.q
-        velocity[:] = self.qdot
-        self.pub_joint_states.publish(self._stamped(self._state_msg))
-        self.q = np.clip(self.q + self.qdot * self.dt, self.robot.lower, self.robot.upper)
+        if self.pub_joint_states.get_subscription_count():  # volatile: with no subscriber nobody would get it
+            position, velocity = self._state_views
+            position[:] = self.q
+            velocity[:] = self.qdot
+            self.pub_joint_states.publish(self._stamped(self._state_msg))
+        self.q = np.minimum(np.maximum(self.q + self.qdot * self.dt, self.robot.lower), self.robot.upper)  # clipped
         self.q_time = time.monotonic()
 
     def current_command(self, now):
@@ -372,9 +373,9 @@ class TwistResolver(VelkinNode):
         self._step_stamp = None
         self.pub_command.publish(self._stamped(self._command_msg))
         self.counters["published"] += 1
-        if self.pub_velocity is not None:
+        if self.pub_velocity is not None and self.pub_velocity.get_subscription_count():
             self.pub_velocity.publish(velocities_to_multiarray(qdot))
-        if self.pub_trajectory is not None:
+        if self.pub_trajectory is not None and self.pub_trajectory.get_subscription_count():
             # Stamp zero: joint_trajectory_controller starts it on receipt.
             self.pub_trajectory.publish(samples_to_joint_trajectory(self.names, [self.dt], [position], [qdot]))
 
