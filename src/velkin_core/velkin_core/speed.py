@@ -21,6 +21,9 @@ def cap_twist(twist, max_linear, max_angular):
     """
     t = np.asarray(twist, dtype=float)
     values = t.tolist()  # six Python floats: the arithmetic below costs ~1 us instead of ~10 us in numpy calls
+    vx, vy, vz, wx, wy, wz = values
+    if math.hypot(vx, vy, vz) <= max_linear and math.hypot(wx, wy, wz) <= max_angular:
+        return t, 1.0  # within both caps, the common case (math.hypot neither overflows nor underflows in between)
     m = max(map(abs, values))
     if m == 0.0:
         return t, 1.0
