@@ -1,17 +1,20 @@
-"""twist_resolver at 1 kHz on the 7-DoF Panda against a bare rclpy echo node, both as separate processes.
+"""twist_resolver at 1 and 2 kHz on the 7-DoF Panda against a bare rclpy echo node, both as separate processes.
 
-10,000 TwistStamped are sent at 1 kHz from this process to each node in turn (same run, same machine):
+10,000 TwistStamped are sent at each rate (`--rate`: 1 and 2 kHz) from this process to each node in turn (same run, same machine):
 - echo: a minimal rclpy node (EventsExecutor) that receives TwistStamped and publishes a JointState;
-- twist_resolver (its console script): integrate mode, rate 1000 Hz, resolving each command on receipt.
+- twist_resolver (its console script): integrate mode, rate = the command rate, resolving each command on receipt.
 Reported: p50 / p99 latency twist -> output: each output is matched to the twist it realises (the echo copies the
 twist's values; for the resolver the twist J(q) qdot that its JointState achieves, with q = position - qdot dt,
 equals the command), and a twist's latency is the receipt of its first output minus its send time; the achieved
 output rate, lost commands (sent - received, from the resolver's own counter / the echo's outputs), and
 the node's CPU use (utime + stime from /proc over the stream); "stamp p50" is send -> the output's header stamp
-(taken by the node just before publishing), i.e. without the way back to this process. Targets (issue 6): resolver p99 <= 1.5x the echo's,
-no lost commands. Not a timed test: `make bench` runs it.
+(taken by the node just before publishing), i.e. without the way back to this process. Targets (issue 10), at 1 kHz:
+resolver CPU <= 1.5x the echo's, p99 <= 1.3x the echo's, no lost commands; at 2 kHz: sustained (output rate ~ the
+command rate, no lost commands). Each rate is a separate pair of runs (echo, then twist_resolver with rate = the
+command rate), repeated (median of 3 by default). CPU per command: the node's CPU time over the stream
+divided by the commands it received. Not a timed test: `make bench` runs it.
 
-Usage: bench_resolver_node.py [--count N] [--rate HZ]
+Usage: bench_resolver_node.py [--count N] [--rate HZ [HZ ...]] [--repeat K]   (default: --rate 1000 2000 --repeat 3)
 """
 
 import argparse
@@ -128,7 +131,8 @@ def measure(name, cmd, env, count, rate, input_topic, output_topic, status_topic
         t_end = time.monotonic() + 0.5
         while time.monotonic() < t_end:
             executor.spin_once(timeout_sec=0.01)
-        cpu = (cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - wall0)
+        cpu_s = cpu_seconds(proc.pid) - cpu0
+        cpu = cpu_s / (time.monotonic() - wall0)
         if status_topic:  # the resolver's own command counter, published on ~/status
             t_end = time.monotonic() + 1.5
             while time.monotonic() < t_end:
@@ -189,6 +193,7 @@ def measure(name, cmd, env, count, rate, input_topic, output_topic, status_topic
         "lost": count - got if got >= 0 else None,
         "answered": int(np.count_nonzero(ok)),
         "cpu": cpu,
+        "cpu_per_command_us": cpu_s / got * 1e6 if got > 0 else float("nan"),
     }
 
 
@@ -208,26 +213,39 @@ def main():
         return echo_main()
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--count", type=int, default=10_000)
-    parser.add_argument("--rate", type=float, default=1000.0)
+    parser.add_argument("--rate", type=float, nargs="+", default=[1000.0, 2000.0], help="command rates (Hz), one run pair each")
+    parser.add_argument("--repeat", type=int, default=3, help="run pairs per rate (echo, resolver interleaved); ratios: their median")
     args = parser.parse_args()
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("VELKIN_BENCH_DOMAIN", "87"), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     resolver = shutil.which("twist_resolver", path=os.path.dirname(sys.executable)) or "twist_resolver"
+    for rate in args.rate:
+        run_rate(env, resolver, args.count, rate, args.repeat)
+
+
+def run_rate(env, resolver, count, rate, repeat):
+    """``repeat`` pairs of runs (echo, then twist_resolver) at ``rate``; prints each run and the median ratios."""
     q0 = "[" + ",".join(str(v) for v in PANDA_Q0) + "]"
-    results = [
-        measure("echo", [sys.executable, __file__, "--echo"], env, args.count, args.rate, "/echo/twist_cmd", "/echo/joint_command"),
-        measure("twist_resolver", [resolver, "--ros-args", "-p", "robot:=panda", "-p", "integrate:=true", "-p", f"initial_positions:={q0}",
-                                   "-p", f"rate:={args.rate}", "-p", "status_period:=0.5"],
-                env, args.count, args.rate, "/twist_resolver/twist_cmd", "/twist_resolver/joint_command", "/twist_resolver/status"),
-    ]
-    print(f"twist -> joint command, {args.count} twists at {args.rate:g} Hz from another process (panda, 7 DoF)")
-    print(f"{'node':16s} {'p50 us':>8s} {'p99 us':>8s} {'max us':>8s} {'stamp p50':>9s} {'out Hz':>8s} {'lost':>6s} {'answered':>9s} {'CPU':>6s}")
-    for r in results:
-        print(f"{r['name']:16s} {r['p50_us']:8.0f} {r['p99_us']:8.0f} {r['max_us']:8.0f} {r['stamp_p50_us']:9.0f} {r['rate_hz']:8.0f} "
-              f"{'?' if r['lost'] is None else r['lost']:>6} {r['answered']:>9d} {r['cpu']:6.0%}")
-    echo, res = results
-    ratio = res["p99_us"] / echo["p99_us"]
-    print(f"p99 ratio resolver / echo: {ratio:.2f} (target <= 1.5); lost commands: {res['lost']} (target 0)")
+    print(f"twist -> joint command, {count} twists at {rate:g} Hz from another process (panda, 7 DoF), {repeat} run pairs")
+    print(f"{'node':16s} {'p50 us':>8s} {'p99 us':>8s} {'max us':>8s} {'stamp p50':>9s} {'out Hz':>8s} {'lost':>6s} {'answered':>9s} "
+          f"{'CPU':>6s} {'CPU/cmd us':>10s}", flush=True)
+    p99_ratios, cpu_ratios, lost = [], [], []
+    for _ in range(repeat):
+        results = [
+            measure("echo", [sys.executable, __file__, "--echo"], env, count, rate, "/echo/twist_cmd", "/echo/joint_command"),
+            measure("twist_resolver", [resolver, "--ros-args", "-p", "robot:=panda", "-p", "integrate:=true", "-p", f"initial_positions:={q0}",
+                                       "-p", f"rate:={rate}", "-p", "status_period:=0.5"],
+                    env, count, rate, "/twist_resolver/twist_cmd", "/twist_resolver/joint_command", "/twist_resolver/status"),
+        ]
+        for r in results:
+            print(f"{r['name']:16s} {r['p50_us']:8.0f} {r['p99_us']:8.0f} {r['max_us']:8.0f} {r['stamp_p50_us']:9.0f} {r['rate_hz']:8.0f} "
+                  f"{'?' if r['lost'] is None else r['lost']:>6} {r['answered']:>9d} {r['cpu']:6.0%} {r['cpu_per_command_us']:10.0f}", flush=True)
+        echo, res = results
+        p99_ratios.append(res["p99_us"] / echo["p99_us"])
+        cpu_ratios.append(res["cpu_per_command_us"] / echo["cpu_per_command_us"])
+        lost.append(res["lost"])
+    print(f"at {rate:g} Hz (median of {repeat}): p99 ratio resolver / echo: {np.median(p99_ratios):.2f} (target <= 1.3); "
+          f"CPU per command ratio: {np.median(cpu_ratios):.2f} (target <= 1.5); resolver lost commands: {lost} (target 0)", flush=True)
 
 
 if __name__ == "__main__":
