@@ -48,7 +48,7 @@ from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
 STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WARN", "timed_out": "OK", "stopping": "OK",
                  "no_feedback": "ERROR", "waiting": "WARN"}
 DEFAULT_INTEGRATE_RANGE = math.pi  # initial positions clipped into the limits
-COMMAND_QOS = 100
+COMMAND_QOS = 1000  # commands queued for the node: half a second at 2 kHz (a backlog is coalesced, not resolved one by one)
 EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on average, bursts of 3; more coalesce
 
 
@@ -114,7 +114,7 @@ class TwistResolver(VelkinNode):
             self.pub_joint_states = self.create_publisher(JointState, "joint_states", DEFAULT_QOS)
         else:
             self.create_subscription(JointState, "joint_states", self.safe(self.on_joint_state), DEFAULT_QOS)
-        # A deep queue: a command stream at 1 kHz must survive a scheduling hiccup of tens of ms without loss.
+        # A deep queue: a command stream at 1-2 kHz must survive a scheduling hiccup of tens of ms without loss.
         self.create_subscription(TwistStamped, "~/twist_cmd", self.safe(self.on_twist), COMMAND_QOS)
         self.create_subscription(Twist, "~/twist_cmd_unstamped", self.safe(self.on_twist_unstamped), COMMAND_QOS)
         self.timer = None
