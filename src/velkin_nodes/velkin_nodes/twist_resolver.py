@@ -100,7 +100,7 @@ class TwistResolver(VelkinNode):
         self.status = "waiting"
         self._last_result = None
         self._step_stamp = None
-        self._event_step_time = -math.inf  # monotonic time of the last step a command triggered
+        self._events_this_period = 0
         self._pending = False
         self._tokens = EVENT_BURST
         self._token_time = time.monotonic()
@@ -282,10 +282,11 @@ class TwistResolver(VelkinNode):
         if self.resolver is None or self.q is None:
             self._publish_status(time.monotonic())
             return
-        # A command that produced an output less than a period ago stands for this tick's (counted in time, not per
-        # tick interval: a stream at the rate whose arrivals jitter across tick boundaries is not re-resolved).
-        if self._pending or time.monotonic() - self._event_step_time >= self.dt:
+        if self._events_this_period and not self._pending:
+            pass  # a command already produced this period's output
+        else:
             self.step(event=False)
+        self._events_this_period = 0
         self._pending = False
         if self.p.integrate:
             self._integrate()
@@ -348,7 +349,7 @@ class TwistResolver(VelkinNode):
         self.status = status
         self._publish(qdot)
         if event:
-            self._event_step_time = now
+            self._events_this_period += 1
         self._publish_status(now)
 
     def _stamp(self):
