@@ -69,13 +69,16 @@ def _homogeneous(P3):
 
 
 def _checked(robot, q):
-    """q as a C-contiguous float array (n,) or (N, n), checked by Robot.check_q."""
+    """q as a C-contiguous float array (n,) or (N, n), checked by Robot.check_q; a float (n,) array is left to the
+    single-configuration kernels, which check its length and values themselves (``chain.valid_q``)."""
+    if type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1:
+        return np.ascontiguousarray(q)
     return np.ascontiguousarray(robot.check_q(q))
 
 
 def frames_buffer(robot, target):
     """The chain kernels' scratch (n + 2, 3, 4) for one configuration, with ``target`` in its last slot."""
-    frames = np.zeros((robot.n + 2, 3, 4))
+    frames = np.empty((robot.n + 2, 3, 4))  # the kernels write each slot before they read it
     frames[robot.n + 1] = target[:3]
     return frames
 
@@ -142,7 +145,8 @@ def link_poses(robot, q):
     P[..., 0, :3, :3] = np.eye(3)
     links = np.empty(q.shape[:-1] + (robot.n, 3, 4))
     if q.ndim == 1:
-        chain.link_poses_kernel(robot.chain, q, links)
+        if not chain.link_poses_kernel(robot.chain, q, links):
+            robot.check_q(q)  # raises, naming what is wrong
     else:
         chain.link_poses_batch(robot.chain, q, links)
     P[..., 1:, :3, :] = links
@@ -155,7 +159,8 @@ def fk(robot, q, frame=None):
     k, target = reference_target(robot, frame)
     if q.ndim == 1:
         frames = frames_buffer(robot, target)
-        chain.reference_pose_kernel(robot.chain, q, k, frames)
+        if not chain.reference_pose_kernel(robot.chain, q, k, frames):
+            robot.check_q(q)  # raises, naming what is wrong
         return _homogeneous(frames[robot.n])
     T = np.empty((q.shape[0], 3, 4))
     chain.reference_pose_batch(robot.chain, q, k, target, T)
@@ -177,7 +182,10 @@ def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
     if q.ndim == 1:
         frames = frames_buffer(robot, target)
         J = np.empty((6, robot.n))
-        chain.jacobian_into(robot.chain, q, k, code, frames, J)
+        if not chain.jacobian_into(robot.chain, q, k, code, frames, J):
+            robot.check_q(q)  # raises, naming what is wrong
+        if not with_pose:
+            return J
         T = _homogeneous(frames[robot.n])
     else:
         J = np.empty((q.shape[0], 6, robot.n))
