@@ -171,7 +171,7 @@ def fleet_client(workers=None, scheduler=None):
             processes=True,
             host="127.0.0.1",
             dashboard_address="127.0.0.1:0",  # None would still bind the scheduler's HTTP server to port 8787
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,  # a bag's failure is its row; Dask's shutdown races (CommClosedError) are not news
         )
     with cluster, Client(cluster) as client:
         yield client
