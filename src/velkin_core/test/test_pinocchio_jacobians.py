@@ -24,7 +24,7 @@ UR5E_URDF = pathlib.Path(velkin_core.__file__).parent / "robots" / "ur5e.urdf"
 TREE_URDF = pathlib.Path(__file__).parent / "data" / "arm_with_gripper.urdf"
 REFERENCES = {"base": "LOCAL_WORLD_ALIGNED", "tool": "LOCAL", "space": "WORLD"}
 LINKS = ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link", "tool0"]
-TREE_LINKS = ["link1", "link2", "link3", "link5", "link6", "flange", "tool0"]
+TREE_LINKS = ["link1", "cable_guide", "link3", "camera_optical_frame", "link6", "flange", "tool0", "gripper_body", "lamp"]
 
 
 class Oracle:
@@ -94,3 +94,10 @@ def test_tool_pose_matches_pinocchio(models):
         expected = oracle.data.oMf[fid].homogeneous
         np.testing.assert_allclose(velkin_core.fk(robot, q), expected, atol=1e-12)
         np.testing.assert_allclose(KinematicsWorkspace(robot).pose(q), expected, atol=1e-12)
+
+
+def test_links_fixed_beside_the_chain_are_frames_and_links_behind_a_finger_are_not():
+    robot = load_robot(str(TREE_URDF), tip="tool0")
+    assert robot.frame("camera_optical_frame")[0] == 4 and robot.frame("lamp")[0] == 0
+    with pytest.raises(velkin_core.VelkinError, match="right_pad"):
+        robot.frame("right_pad")  # it moves with right_jaw_joint

@@ -339,7 +339,8 @@ SINGLE = urdf(
 def test_tree_chain_selected_by_tip_ignores_joints_off_the_chain():
     tree, alone = robot_from_urdf(DUAL, tip="left_tool"), robot_from_urdf(SINGLE, tip="left_tool")
     assert tree.joint_names == ("left_j1", "left_j2") and (tree.base, tree.tip) == ("world", "left_tool")
-    assert set(tree.frames) == {"world", "torso", "left_l1", "left_l2", "left_tool"}
+    # the camera hangs off the torso by a fixed joint: a named frame; the right arm moves, so none of it is one
+    assert set(tree.frames) == {"world", "torso", "camera", "left_l1", "left_l2", "left_tool"}
     q = RNG.uniform(-3, 3, (50, 2))
     np.testing.assert_allclose(fk(tree, q), fk(alone, q), atol=0)
     np.testing.assert_allclose(jacobian(tree, q, "space"), jacobian(alone, q, "space"), atol=0)

@@ -12,8 +12,9 @@ B = Rz(theta) Tz(d) Tx(a) Rx(alpha) at q = 0; modified DH (Craig) has A = Rx(alp
 Tz(d) and B = I. The tool frame is fixed to the last link: T_0,tool = T_0n ``tool``.
 
 Named frames (``Robot.frames``): every link on the chain, including fixed links merged away by the
-URDF loader, maps to (index of the moving link it is rigidly attached to, fixed transform from that
-link's frame).
+URDF loader, and every link fixed beside it (a camera or a sensor held by fixed joints alone to a chain
+link or the base), maps to (index of the moving link it is rigidly attached to, fixed transform from
+that link's frame).
 """
 
 import math

@@ -55,22 +55,47 @@ def robot_from_urdf(xml, base=None, tip=None, source="URDF string"):
     if not actuated:
         raise VelkinError(f"{source}: the chain {base!r} -> {tip!r} has no actuated joint")
 
-    branches = _branches(links, joints, set(path), frames, len(actuated), source)
+    children = _children(joints, set(path))
+    branches = _branches(links, children, frames, len(actuated), source)
     inertials = branches.inertials(branches.positions)
     model_joints = [
         Joint(name, jtype, origin=A, axis=axis, link=child, limits=limits, inertial=inertial)
         for (name, jtype, A, axis, child, limits), inertial in zip(actuated, inertials)
     ]
+    frames = {**_fixed_frames(children, frames, source), **frames}
     return Robot(root.get("name", "robot"), model_joints, tool=frames[tip][1], base=base, tip=tip, frames=frames, branches=branches)
 
 
-def _branches(links, joints, on_chain, frames, n, source):
-    """The Branches of the chain: every link's body carried by chain link k >= 1 (``frames``: chain link ->
-    (k, T_k,link)) with the movable joints off the chain it hangs from, walked depth first in document order."""
+def _children(joints, on_chain):
+    """parent link -> the joint elements off the chain below it, in document order."""
     children = {}
     for j in joints.values():
         if j not in on_chain:
             children.setdefault(j.find("parent").get("link"), []).append(j)
+    return children
+
+
+def _fixed_frames(children, frames, source):
+    """Links off the chain held by fixed joints alone to a chain link or the base (a camera, a sensor, a flange beside
+    the tool), as named frames: name -> (k, T_k,link), like the chain's own (``frames``)."""
+    found = {}
+
+    def walk(link, k, T):
+        for j in children.get(link, []):
+            if j.get("type") == "fixed":
+                child = j.find("child").get("link")
+                found[child] = (k, T @ _origin(j, f"{source}: joint {j.get('name')!r}"))
+                walk(child, *found[child])
+
+    for link, (k, T) in frames.items():
+        walk(link, k, T)
+    return found
+
+
+def _branches(links, children, frames, n, source):
+    """The Branches of the chain: every link's body carried by chain link k >= 1 (``frames``: chain link ->
+    (k, T_k,link); ``children``: the joints off the chain below each link) with the movable joints off the chain
+    it hangs from, walked depth first in document order."""
     branch_joints, bodies = [], []
 
     def carry(link, k, moving, T):
