@@ -1,10 +1,10 @@
 """Cross-checks against Pinocchio (the test oracle; never imported by velkin itself).
 
-Dynamics (RNEA, g, M, C q_dot) on the built-in UR5e URDF. Kinematics (J and J_dot in the three
-frames) on the UR5e and on a tree-shaped arm (data/tree_arm.urdf: a camera and two prismatic
-fingers off the chain), whose chain base_link -> tool velkin models and Pinocchio sees with the
-fingers locked (``buildReducedModel``). The tree's dynamics are not compared: velkin's chain does not
-yet carry the inertia of off-chain bodies (camera, fingers), which Pinocchio's tree does.
+Dynamics (RNEA, g, M, C q_dot) on the built-in UR5e URDF (the whole tree's dynamics: test_inertia.py).
+Kinematics (J and J_dot in the three frames) on the UR5e and on a tree-shaped arm
+(data/arm_with_gripper.urdf: a camera, a flange and a gripper whose fingers are joints off the chain),
+whose chain base_link -> tool0 velkin models and Pinocchio sees with the fingers locked
+(``buildReducedModel``).
 """
 
 import os
@@ -19,7 +19,8 @@ from velkin_core.jdot import jacobian_dot
 pin = pytest.importorskip("pinocchio")
 
 UR5E_URDF = os.path.join(os.path.dirname(__file__), "..", "velkin_core", "robots", "ur5e.urdf")
-TREE_URDF = os.path.join(os.path.dirname(__file__), "data", "tree_arm.urdf")
+TREE_URDF = os.path.join(os.path.dirname(__file__), "data", "arm_with_gripper.urdf")
+FINGERS = ("left_finger_joint", "left_finger_inner_joint", "right_jaw_joint")  # off the chain
 RNG = np.random.default_rng(29)
 # velkin's Jacobian frames and Pinocchio's reference frames (README, "Jacobian frames"; Pinocchio's ReferenceFrame).
 FRAMES = {"base": pin.LOCAL_WORLD_ALIGNED, "space": pin.WORLD, "tool": pin.LOCAL}
@@ -30,12 +31,12 @@ def ur5e():
 
 
 def tree():
-    """velkin's chain base_link -> tool and Pinocchio's tree with both fingers locked at 0.02 m."""
+    """velkin's chain base_link -> tool0 and Pinocchio's tree with the fingers locked at 0.02 (m or rad)."""
     full = pin.buildModelFromUrdf(TREE_URDF)
-    fingers = [full.getJointId(name) for name in ("finger_left_joint", "finger_right_joint")]
+    fingers = [full.getJointId(name) for name in FINGERS]
     q0 = pin.neutral(full)
     q0[[full.joints[j].idx_q for j in fingers]] = 0.02
-    return load_robot(TREE_URDF, base="base_link", tip="tool"), pin.buildReducedModel(full, fingers, q0)
+    return load_robot(TREE_URDF, base="base_link", tip="tool0"), pin.buildReducedModel(full, fingers, q0)
 
 
 def states(n, count=6):
@@ -105,10 +106,11 @@ def pinocchio_jacobians(model, frame, q, qd, point=None):
     [
         ("ur5e", "tool0", None),
         ("ur5e", "forearm_link", [0.1, -0.05, 0.2]),
-        ("tree", "tool", None),
-        ("tree", "tool", [0.01, 0.02, -0.03]),
+        ("tree", "tool0", None),
+        ("tree", "tool0", [0.01, 0.02, -0.03]),
         ("tree", "link3", [0.2, 0.0, 0.05]),
-        ("tree", "gripper_base", None),
+        ("tree", "gripper_body", None),
+        ("tree", "camera_optical_frame", None),
     ],
 )
 def test_jacobian_and_jdot_equal_pinocchios_in_every_frame(which, frame, point):
