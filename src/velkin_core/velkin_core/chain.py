@@ -28,13 +28,19 @@ def cross(a, b):
 
 
 @kernel(inline=True)
+def matrix_times(A, x):
+    """A x for the 3x3 block A[:3, :3] of an array (an inertia, a rotation) and a 3-vector x, as a tuple."""
+    return (
+        A[0, 0] * x[0] + A[0, 1] * x[1] + A[0, 2] * x[2],
+        A[1, 0] * x[0] + A[1, 1] * x[1] + A[1, 2] * x[2],
+        A[2, 0] * x[0] + A[2, 1] * x[1] + A[2, 2] * x[2],
+    )
+
+
+@kernel(inline=True)
 def rotate(P, x):
     """R x for the rotation R of a (3, 4) pose P = [R | p]."""
-    return (
-        P[0, 0] * x[0] + P[0, 1] * x[1] + P[0, 2] * x[2],
-        P[1, 0] * x[0] + P[1, 1] * x[1] + P[1, 2] * x[2],
-        P[2, 0] * x[0] + P[2, 1] * x[1] + P[2, 2] * x[2],
-    )
+    return matrix_times(P, x)
 
 
 @kernel(inline=True)

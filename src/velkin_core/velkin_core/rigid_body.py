@@ -15,7 +15,20 @@ S_i. Per-link vectors are rows of ``work`` (4, n + 1, 6); spatial 6x6 matrices l
 
 import numpy as np
 
-from .chain import cross, rotate, rotate_back, SPACE, TOOL, compose_into, jacobian_columns_into, jacobian_into, link_poses_into, reference_pose_into, valid_q
+from .chain import (
+    SPACE,
+    TOOL,
+    compose_into,
+    cross,
+    jacobian_columns_into,
+    jacobian_into,
+    link_poses_into,
+    matrix_times,
+    reference_pose_into,
+    rotate,
+    rotate_back,
+    valid_q,
+)
 from .jit import kernel
 
 #: Inertial parameters of one link: mass (kg), centre of mass c (m) and inertia I_c about it (kg m^2), link frame.
@@ -69,16 +82,6 @@ def force_cross(V, h):
     w, f = (V[3], V[4], V[5]), (h[0], h[1], h[2])
     a, b, c = cross(w, f), cross(w, (h[3], h[4], h[5])), cross((V[0], V[1], V[2]), f)
     return (a[0], a[1], a[2], b[0] + c[0], b[1] + c[1], b[2] + c[2])
-
-
-@kernel(inline=True)
-def matrix_times(I, x):
-    """I x for a 3x3 array I and a 3-vector x, as a tuple."""
-    return (
-        I[0, 0] * x[0] + I[0, 1] * x[1] + I[0, 2] * x[2],
-        I[1, 0] * x[0] + I[1, 1] * x[1] + I[1, 2] * x[2],
-        I[2, 0] * x[0] + I[2, 1] * x[1] + I[2, 2] * x[2],
-    )
 
 
 @kernel(inline=True)
