@@ -8,7 +8,6 @@ sequence numbers, then its own ``rosbag2`` Metadata record and summary; the orig
 next to it as ``<file>.orig``. Files that are already complete are read, never changed.
 """
 
-import glob
 import os
 from dataclasses import dataclass
 
