@@ -178,7 +178,7 @@ def _boundary(ws, gravity, wrench=None, frame="base"):
 
 def _rnea(robot, ws, buffers, q, qd, qdd, boundary):
     """tau of ``rigid_body.rnea_into`` (one configuration: the compiled entry point) or of ``rnea_batch``."""
-    if type(q) is type(qd) is type(qdd) is np.ndarray and q.dtype is qd.dtype is qdd.dtype is _FLOAT and q.shape == qd.shape == qdd.shape == ws.shape:
+    if _ready(ws, q) and _ready(ws, qd) and _ready(ws, qdd):
         tau = np.empty(ws.shape)
         if ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau):
             return tau
