@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chain import BASE, jacobian_columns_into, link_poses_into, reference_pose_into
+from .chain import cross as cross3  # the compiled tuple form; `cross` below is the numpy one of kinematics
 from .errors import VelkinError
 from .jdot import jacobian_dot
 from .jit import kernel
@@ -80,14 +81,6 @@ def _dot3(a, b):
 
 
 @kernel
-def _cross3_into(a, b, out):
-    """out = a x b (3,); out aliases neither."""
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@kernel
 def _perpendicular_into(x, z, out):
     """out = x - (x.z) z: the part of x orthogonal to the unit vector z."""
     d = _dot3(x, z)
@@ -101,10 +94,8 @@ def axis_lines_into(J, p, z, o):
     the points o (n, 3) on them nearest p. Revolute columns are [z x (p - o); z] (Spong eq. 4.53), so o = p + z x v."""
     for i in range(J.shape[1]):
         z[i, 0], z[i, 1], z[i, 2] = J[3, i], J[4, i], J[5, i]
-        v0, v1, v2 = J[0, i], J[1, i], J[2, i]
-        o[i, 0] = p[0] + (z[i, 1] * v2 - z[i, 2] * v1)
-        o[i, 1] = p[1] + (z[i, 2] * v0 - z[i, 0] * v2)
-        o[i, 2] = p[2] + (z[i, 0] * v1 - z[i, 1] * v0)
+        zv = cross3(z[i], (J[0, i], J[1, i], J[2, i]))
+        o[i, 0], o[i, 1], o[i, 2] = p[0] + zv[0], p[1] + zv[1], p[2] + zv[2]
 
 
 @kernel
@@ -138,10 +129,10 @@ def class_measures_into(J, p, wrist, elbow, shoulder, reach, z, o, scratch, out)
     k = wrist.shape[0]
     if k >= 2:
         if k == 3:
-            _cross3_into(z[wrist[1]], z[wrist[2]], u)
+            u[0], u[1], u[2] = cross3(z[wrist[1]], z[wrist[2]])
             out[0] = abs(_dot3(z[wrist[0]], u))
         else:
-            _cross3_into(z[wrist[0]], z[wrist[1]], u)
+            u[0], u[1], u[2] = cross3(z[wrist[0]], z[wrist[1]])
             out[0] = math.sqrt(_dot3(u, u))
         closest_point_into(o[wrist[0]], z[wrist[0]], o[wrist[1]], z[wrist[1]], first)
         closest_point_into(o[wrist[k - 2]], z[wrist[k - 2]], o[wrist[k - 1]], z[wrist[k - 1]], last)
@@ -159,10 +150,10 @@ def class_measures_into(J, p, wrist, elbow, shoulder, reach, z, o, scratch, out)
             u[r] = first[r] - o[j, r]
         _perpendicular_into(u, z[i], b)
         na, nb = math.sqrt(_dot3(a, a)), math.sqrt(_dot3(b, b))
-        _cross3_into(a, b, u)
+        u[0], u[1], u[2] = cross3(a, b)
         out[1] = abs(_dot3(z[i], u)) / max(na * nb, 1e-300)
     if shoulder:
-        _cross3_into(z[0], z[1], u)
+        u[0], u[1], u[2] = cross3(z[0], z[1])
         w0, w1, w2 = last[0] - o[0, 0], last[1] - o[0, 1], last[2] - o[0, 2]
         out[2] = abs(u[0] * w0 + u[1] * w1 + u[2] * w2) / (math.sqrt(_dot3(u, u)) * reach)
 
