@@ -1,4 +1,5 @@
-"""Start-up of twist_resolver: process start to its first published joint command, warm and cold kernel cache.
+"""Start-up of twist_resolver: process start to its first published joint command, warm and cold kernel cache,
+and the copy a clean ``colcon build`` installs.
 
     python benchmarks/bench_node_start.py [--rounds 3]
 
@@ -6,8 +7,11 @@ Each round starts a process and waits, in this process, for the first sensor_msg
 ``~/joint_command`` (integrate mode, UR5e: a command is published on every control step from the start):
 - baseline: a bare rclpy node (bench_resolver_node.py --echo) up to the first message it publishes for a twist;
 - twist_resolver with the kernel cache that ``make setup`` filled (warm);
-- twist_resolver with NUMBA_CACHE_DIR pointing at an empty directory (cold: every kernel it needs compiles).
-Median of the rounds. Target (issue 10): warm <= 2 s; cold: reported, and visible in the node's log.
+- twist_resolver with NUMBA_CACHE_DIR pointing at an empty directory (cold: every kernel it needs compiles);
+- the installed twist_resolver of a clean ``colcon build`` of ros2_ws (into a temporary directory), started as
+  ``ros2 run`` would after ``source install/setup.bash``: its package carries the kernel cache made at build time.
+Median of the rounds. Targets: warm <= 2 s (issue 10), installed by colcon <= 2 s (issue 19); cold: reported, and
+visible in the node's log.
 """
 
 import argparse
@@ -61,6 +65,18 @@ def first_output(cmd, env, topic, twist_topic=None):
     return elapsed, log
 
 
+def colcon_install(root):
+    """A clean ``colcon build`` of ros2_ws with its build, install and log bases under root; the install base."""
+    colcon = os.path.join(os.path.dirname(sys.executable), "colcon")
+    src = os.path.join(HERE, "..", "ros2_ws", "src")
+    start = time.monotonic()
+    subprocess.run([colcon, "--log-base", os.path.join(root, "log"), "build", "--base-paths", src,
+                    "--build-base", os.path.join(root, "build"), "--install-base", os.path.join(root, "install")],
+                   cwd=root, check=True, capture_output=True)
+    print(f"colcon build (clean): {time.monotonic() - start:.1f} s")
+    return os.path.join(root, "install")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--rounds", type=int, default=3)
@@ -70,7 +86,12 @@ def main():
     resolver = shutil.which("twist_resolver", path=os.path.dirname(sys.executable)) or "twist_resolver"
     node_cmd = [resolver, "--ros-args", "-r", "__ns:=/bench_start", "-p", "robot:=ur5e", "-p", "integrate:=true"]
     echo = [sys.executable, os.path.join(HERE, "bench_resolver_node.py"), "--echo", "--ros-args", "-r", "__ns:=/bench_start"]
-    times = {"baseline (bare rclpy node)": [], "twist_resolver, warm cache": [], "twist_resolver, cold cache": []}
+    build = tempfile.TemporaryDirectory()
+    install = colcon_install(build.name)
+    installed = os.path.join(install, "velkin_nodes", "lib", "velkin_nodes", "twist_resolver")
+    installed_cmd = ["bash", "-c", f'source "{install}/setup.bash" && exec "{installed}" "$@"', "twist_resolver", *node_cmd[1:]]
+    times = {"baseline (bare rclpy node)": [], "twist_resolver, warm cache": [], "twist_resolver, cold cache": [],
+             "twist_resolver, colcon install": []}
     logs = {}
     for _ in range(args.rounds):
         times["baseline (bare rclpy node)"].append(first_output(echo, env, "/bench_start/echo/joint_command", "/bench_start/echo/twist_cmd")[0])
@@ -79,6 +100,9 @@ def main():
         with tempfile.TemporaryDirectory() as empty:
             t, logs["cold"] = first_output(node_cmd, dict(env, NUMBA_CACHE_DIR=empty), "/bench_start/twist_resolver/joint_command")
         times["twist_resolver, cold cache"].append(t)
+        t, logs["colcon"] = first_output(installed_cmd, env, "/bench_start/twist_resolver/joint_command")
+        times["twist_resolver, colcon install"].append(t)
+    build.cleanup()
     base = float(np.median(times["baseline (bare rclpy node)"]))
     print(f"process start -> first published output, median of {args.rounds}")
     for case, values in times.items():
@@ -86,7 +110,9 @@ def main():
         print(f"{case:30s} {m:7.2f} s   {m / base:5.2f}x the baseline")
     warm = float(np.median(times["twist_resolver, warm cache"]))
     print(f"warm cache: {warm:.2f} s (target <= 2 s)")
-    for case in ("warm", "cold"):
+    first = times["twist_resolver, colcon install"][0]  # the very first start of the installed copy: nothing ran it before
+    print(f"first start after a clean colcon build: {first:.2f} s (target <= 2 s)")
+    for case in ("warm", "cold", "colcon"):
         lines = [line for line in logs[case].splitlines() if "kernel" in line]
         print(f"{case} log: {lines[0] if lines else '(no kernel line)'}")
 

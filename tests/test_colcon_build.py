@@ -31,9 +31,22 @@ def install(tmp_path_factory):
         [colcon, '--log-base', root / 'log', 'build',
          '--base-paths', WORKSPACE_SRC,
          '--build-base', root / 'build', '--install-base', root / 'install'],
-        cwd=root, capture_output=True, text=True, timeout=300)
+        cwd=root, capture_output=True, text=True, timeout=1200)  # against a hang only
     assert build.returncode == 0, build.stdout + build.stderr
     return root / 'install'
+
+
+def kernel_cache(directory):
+    return sorted(p.relative_to(directory) for p in Path(directory).rglob("*") if p.suffix in (".nbi", ".nbc"))
+
+
+def test_the_installed_core_carries_the_kernel_cache(install):
+    """Every kernel the source tree has compiled (make setup warms it) is in the installed copy, so that the first
+    `ros2 run` after `colcon build` compiles nothing (numba stamps a cache by the source's content, not its path)."""
+    (installed,) = install.glob("velkin_core/lib/python*/site-packages/velkin_core")
+    source = Path(__file__).resolve().parents[1] / "src" / "velkin_core" / "velkin_core"
+    assert kernel_cache(source), "the source tree has no kernel cache: run make setup"
+    assert set(kernel_cache(source)) <= set(kernel_cache(installed))
 
 
 def test_colcon_build_installs_packages_and_cli(install):
@@ -69,14 +82,17 @@ def test_installed_executable_runs(install, ros_context, ros_domain_id):
     node.create_subscription(Float64, "/installed_server/manipulability", got.append, 10)
     pub = node.create_publisher(JointState, "joint_states", 10)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 180  # only against a hang: a loaded machine may take long to start a process
         while not got and time.monotonic() < deadline and proc.poll() is None:
             pub.publish(JointState(name=["joint1", "joint2"], position=[0.2, 0.7]))
             executor.spin_once(timeout_sec=0.05)
         assert got, proc.stdout.read() if proc.poll() is not None else "no ~/manipulability from the installed node"
         assert got[-1].data == pytest.approx(np.sin(0.7), abs=1e-12)
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=15) == 0
+        assert proc.wait(timeout=60) == 0
+        log = proc.stdout.read()
+        # The build installed a warm kernel cache: the installed node loads its kernels, it compiles none.
+        assert "not in the cache" not in log and "compiled in" not in log, log
     finally:
         if proc.poll() is None:
             proc.kill()
