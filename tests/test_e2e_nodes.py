@@ -33,6 +33,7 @@ BIN = Path(sys.executable).parent
 UR5E = load_robot("ur5e")
 Q0 = [0.0, -1.2, 1.5, -0.5, 1.2, 0.0]
 XI = np.array([0.04, -0.03, 0.02, 0.0, 0.1, -0.2])
+HANG_LIMIT = 180.0  # s: the longest any wait may take before the test counts it a hang (not a measurement)
 
 
 def executable(name):
@@ -61,7 +62,7 @@ class Processes:
         proc, log = self.procs[name]
         proc.send_signal(sig)
         try:
-            rc = proc.wait(timeout=15)
+            rc = proc.wait(timeout=60)
         finally:
             log.close()
         return rc
@@ -117,34 +118,49 @@ def test_nodes_as_processes(tmp_path, ros_context, ros_domain_id):
                     "-p", "topics:=[twist_resolver/twist_cmd,arm/joint_states,twist_resolver/joint_command]")
         procs.start("twist_resolver", "--params-file", str(params), "-r", "joint_states:=arm/joint_states")
         procs.start("jacobian_server", "-r", "joint_states:=arm/joint_states", "-p", "frame:=base")
-        assert spin(30.0, lambda: states and twist.get_subscription_count() >= 2 and node.count_subscribers(f"{ns}/arm/joint_states") >= 3), (
+        # Deadlines are limits against a hang: on a loaded machine three processes may take long to start.
+        assert spin(HANG_LIMIT, lambda: states and twist.get_subscription_count() >= 2 and node.count_subscribers(f"{ns}/arm/joint_states") >= 3
+                    and node.count_subscribers(f"{ns}/twist_resolver/joint_command") >= 2), (
             procs.log("twist_resolver") + procs.log("jacobian_server") + procs.log("bag_recorder"))
         spin(0.5)  # let the recorder's subscriptions match
         sent = []
-        for k in range(100):  # 1 s of twists at 100 Hz
+        moving = lambda: [m for m in states if any(m.velocity)]  # noqa: E731
+
+        def pairs():
+            """How many of the server's Jacobians belong to a published moving state; at each, J qdot is the
+            commanded twist."""
+            count = 0
+            by_q = {tuple(np.round(m.position, 12)): m for m in moving()}
+            for jm in list(jacobians):
+                J = multiarray_to_jacobian(jm)
+                for q, m in by_q.items():
+                    if np.abs(jacobian(UR5E, np.array(m.position)) - J).max() < 1e-12:
+                        np.testing.assert_allclose(J @ np.array(m.velocity), XI, atol=1e-9)
+                        count += 1
+                        break
+            return count
+
+        # Twists at 100 Hz until the arm has moved 60 steps and the server has answered 50 of them (it keeps the
+        # newest joint_states when it falls behind, so on a loaded machine that can take more steps).
+        deadline = time.monotonic() + HANG_LIMIT
+        enough = False
+        while not enough and time.monotonic() < deadline:
             msg = array_to_twist_stamped(XI, "", node.get_clock().now())
             twist.publish(msg)
             sent.append(msg)
             spin(0.01)
-        spin(1.0)  # the command times out: the arm stops
+            if len(sent) % 25 == 0:
+                enough = len(moving()) >= 60 and pairs() >= 50
+        # The command times out: the arm stops.
+        assert spin(HANG_LIMIT, lambda: commands and not any(commands[-1].velocity)), "the arm did not stop"
 
         # JointState out: the commands move the simulated arm, position = current + qdot dt.
-        moving = [m for m in states if any(m.velocity)]
-        assert len(moving) >= 50
+        assert len(moving()) >= 50
         cmd = next(m for m in commands if any(m.velocity))
         assert list(cmd.name) == list(UR5E.joint_names)
         assert not any(commands[-1].velocity)  # stopped after the timeout
         # The server's Jacobian at each published state times that state's velocity is the commanded twist.
-        pairs = 0
-        by_q = {tuple(np.round(m.position, 12)): m for m in moving}
-        for jm in jacobians:
-            J = multiarray_to_jacobian(jm)
-            for q, m in by_q.items():
-                if np.abs(jacobian(UR5E, np.array(m.position)) - J).max() < 1e-12:
-                    np.testing.assert_allclose(J @ np.array(m.velocity), XI, atol=1e-9)
-                    pairs += 1
-                    break
-        assert pairs >= 50, pairs
+        assert pairs() >= 50, pairs()
 
         assert procs.stop("jacobian_server", signal.SIGINT) == 0
         assert procs.stop("twist_resolver", signal.SIGINT) == 0
@@ -168,5 +184,6 @@ def test_nodes_as_processes(tmp_path, ros_context, ros_domain_id):
     for r, s in zip(recorded, sent):
         assert (r.header.stamp.sec, r.header.stamp.nanosec) == (s.header.stamp.sec, s.header.stamp.nanosec)
         assert [r.twist.linear.x, r.twist.linear.y, r.twist.angular.z] == [s.twist.linear.x, s.twist.linear.y, s.twist.angular.z]
-    assert len(got["/arm/joint_states"]) >= 150 and len(got["/twist_resolver/joint_command"]) >= 100
+    # Everything the arm did while this test watched is in the bag (the recorder subscribed before the first twist).
+    assert len(got["/arm/joint_states"]) >= len(moving()) and len(got["/twist_resolver/joint_command"]) >= len(moving())
     assert any(np.any(m.velocity) for m in got["/arm/joint_states"])

@@ -24,7 +24,7 @@ def test_joint_state_round_trip(ros_context, ros_domain_id):
     sent.velocity = [0.0, 0.1, -0.2]
 
     # Discovery between the publisher and the subscription takes a moment.
-    deadline = time.monotonic() + 10.0
+    deadline = time.monotonic() + 60.0  # against a hang only
     while not received and time.monotonic() < deadline:
         publisher.publish(sent)
         executor.spin_once(timeout_sec=0.05)

@@ -17,6 +17,9 @@ from rclpy.parameter import Parameter
 
 _NAMESPACES = (f"/t{os.getpid()}_{k}" for k in itertools.count())
 GLOBAL_TOPICS = ("/robot_description", "/diagnostics")  # absolute names the nodes use
+# The least time a wait gives its condition, whatever timeout a test names: deadlines are limits against a hang, not
+# measurements, and on a loaded machine (both cores busy, other ROS traffic) discovery and callbacks can take seconds.
+HANG_LIMIT = 60.0
 
 
 class Harness:
@@ -64,12 +67,8 @@ class Harness:
         return self.probe.create_publisher(msg_type, self.topic(topic), qos)
 
     def spin_until(self, predicate, timeout=5.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return bool(predicate())
+        """Spin until predicate() holds; False if it still does not after max(timeout, HANG_LIMIT) s."""
+        return self._spin_until(predicate, time.monotonic() + max(timeout, HANG_LIMIT))
 
     def spin_for(self, seconds):
         deadline = time.monotonic() + seconds
@@ -79,7 +78,7 @@ class Harness:
     def connect(self, publisher, subscribers=1, timeout=5.0):
         """Wait until publisher has matched `subscribers` subscriptions (discovery), spinning meanwhile."""
         assert self.spin_until(lambda: publisher.get_subscription_count() >= subscribers, timeout), (
-            f"{publisher.topic_name}: no subscriber after {timeout} s"
+            f"{publisher.topic_name}: no subscriber after {max(timeout, HANG_LIMIT)} s"
         )
 
     def wait_publisher(self, topic, timeout=5.0):
@@ -87,12 +86,20 @@ class Harness:
         assert self.spin_until(lambda: self.probe.count_publishers(topic) >= 1, timeout), f"no publisher on {topic}"
 
     def publish_until(self, publisher, msg, predicate, timeout=5.0, period=0.02):
-        """Publish msg every period until predicate() (covers discovery), return whether it held."""
-        deadline = time.monotonic() + timeout
+        """Publish msg every period until predicate() (covers discovery), return whether it held (within
+        max(timeout, HANG_LIMIT) s)."""
+        deadline = time.monotonic() + max(timeout, HANG_LIMIT)
         while time.monotonic() < deadline:
             publisher.publish(msg)
-            if self.spin_until(predicate, period):
+            if self._spin_until(predicate, time.monotonic() + period):
                 return True
+        return bool(predicate())
+
+    def _spin_until(self, predicate, deadline):
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
         return bool(predicate())
 
     def close(self):

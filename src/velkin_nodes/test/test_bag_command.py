@@ -103,7 +103,7 @@ def test_a_sigkilled_recorder_bag_opens_in_rosbags_after_reindex(tmp_path, ros_d
     recorder = subprocess.Popen(cmd + ["--ros-args", "-p", f"output:={output}", "-p", "topics:=[/counter]",
                                        "-p", "fsync:=true"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120  # against a hang only
         while time.monotonic() < deadline:  # until a chunk of /counter messages is in the file
             time.sleep(0.5)
             try:
@@ -115,9 +115,9 @@ def test_a_sigkilled_recorder_bag_opens_in_rosbags_after_reindex(tmp_path, ros_d
         time.sleep(0.7)
     finally:
         recorder.send_signal(signal.SIGKILL)
-        recorder.wait(timeout=10)
+        recorder.wait(timeout=60)
         publisher.kill()
-        publisher.wait(timeout=10)
+        publisher.wait(timeout=60)
     assert recorder.returncode == -9 and not (output / "metadata.yaml").exists()
     with pytest.raises(FileNotFoundError, match="metadata"):  # what rosbags says of the killed recording
         with Reader(output):

@@ -115,12 +115,12 @@ def test_sigint_closes_the_bag(tmp_path, ros_domain_id):
     output = tmp_path / "bag"
     proc = subprocess.Popen(cmd + ["--ros-args", "-p", f"output:={output}"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 120  # against a hang only
     while not list(output.glob("*.mcap")) and time.monotonic() < deadline:
         time.sleep(0.1)
     time.sleep(1.0)  # it records its own /rosout and /parameter_events
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=15) == 0, proc.stdout.read()
+    assert proc.wait(timeout=60) == 0, proc.stdout.read()
     assert (output / "metadata.yaml").is_file()
     topics, _ = read_bag(output)
     assert "/rosout" in topics or "/parameter_events" in topics

@@ -26,6 +26,10 @@ BATCHES = 10  # x 5 nodes x (SIGINT, SIGTERM) = 100 signals
 UR5E_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
 STARTED = {"bag_recorder": "recording "}  # the log line a node writes once it is constructed
 STARTED_DEFAULT = "robot 'ur5e' from"
+# Limits against a hang, not measurements: ten processes start at once beside 1 kHz traffic, on a machine that may be
+# busy with other work. A process hung in its shutdown ends itself after node_common's SHUTDOWN_TIMEOUT (30 s).
+START_LIMIT = 300.0
+EXIT_LIMIT = 120.0
 
 
 class Forker:
@@ -156,14 +160,14 @@ def test_100_signals_under_load_all_clean(tmp_path, ros_context, ros_domain_id):
                                        {"VELKIN_EXECUTOR": executor})
                     runs.append((node, sig, tag, log, pid))
             for node, sig, tag, log, pid in runs:
-                if not wait_started(node, log, 30.0):
+                if not wait_started(node, log, START_LIMIT):
                     problems.append(f"{tag}: did not start: {log.read_text() if log.exists() else ''}")
             # One exit at a time: Fast DDS 2.14 can livelock in a participant's destruction when a remote endpoint
             # disappears at the same moment (seen once in 100 with ten processes exiting together; not velkin's).
             for node, sig, tag, log, pid in rng.sample(runs, len(runs)):
                 time.sleep(rng.uniform(0.0, 0.1))
                 os.kill(pid, sig)
-                status = forker.wait(pid, 20.0)
+                status = forker.wait(pid, EXIT_LIMIT)
                 text = log.read_text()
                 results.append((tag, status))
                 if status != 0 or "Traceback" in text or "context is invalid" in text:

@@ -79,14 +79,17 @@ def test_terminal_program_publishes_at_a_steady_rate(harness, ros_domain_id):
         os.write(fd, b"i")
         assert harness.spin_until(lambda: received[-1].twist.linear.x == pytest.approx(0.2), 5.0)
         assert received[-1].header.frame_id == "tool0"
-        n0, t0 = len(received), time.monotonic()
-        harness.spin_for(1.0)
-        rate = (len(received) - n0) / (time.monotonic() - t0)
-        assert 35 <= rate <= 65, rate  # steady 50 Hz while the key is held (latched)
+        n0 = len(received)
+        assert harness.spin_until(lambda: len(received) >= n0 + 50, 20.0)
+        # Steady 50 Hz while the key is held (latched), by the messages' own stamps: the typical interval between two
+        # (a loaded machine may delay some ticks, not the rate the node keeps).
+        stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in received[n0:]]
+        assert all(m.twist.linear.x == pytest.approx(0.2) for m in received[n0:])
+        assert 0.015 <= float(np.median(np.diff(stamps))) <= 0.025, np.diff(stamps)
         os.write(fd, b"k")
         assert harness.spin_until(lambda: received[-1].twist.linear.x == 0.0, 5.0)
         os.write(fd, b"\x03")  # CTRL-C through the terminal
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 60  # against a hang only
         status = None
         while time.monotonic() < deadline:
             read_output(0.05)

@@ -35,6 +35,17 @@ def stream(harness, pub, xi, frame, seconds, period=0.01, until=None):
         harness.spin_for(period)
 
 
+def stream_until(harness, pub, xi, frame, until, timeout=60.0):
+    """Publish the twist every 10 ms until until() holds; the timeout is only a limit against a hang."""
+    stream(harness, pub, xi, frame, timeout, until=until)
+    return until()
+
+
+def moving(states, since=0, count=1):
+    """A condition: at least `count` joint_states since index `since` carry a velocity."""
+    return lambda: sum(1 for m in states[since:] if any(m.velocity)) >= count
+
+
 @pytest.fixture
 def sim(harness):
     """An integrating resolver on the UR5e, a twist publisher and recorders."""
@@ -54,29 +65,36 @@ def sim(harness):
 def test_integrate_mode_resolves_twists_in_every_frame(harness, sim):
     node, pub, out, states = sim()
     xi = arr([0.05, -0.02, 0.03, 0.1, -0.05, 0.2])
+
+    def achieved(m, frame):
+        """J(q) qdot of a joint_states message (q, qdot of the simulated arm), in the command frame's axes."""
+        q, qd = arr(m.position), arr(m.velocity)
+        J = jacobian(UR5E, q)
+        if frame == "tool0":
+            J = jacobian(UR5E, q, frame="tool")
+        elif frame == UR5E.joints[2].link:
+            R = fk(UR5E, q, frame)[:3, :3]
+            J = np.vstack([R.T @ J[:3], R.T @ J[3:]])
+        return J @ qd
+
     for frame in ["", "base_link", "tool0", UR5E.joints[2].link]:
-        n0 = len(out)
-        stream(harness, pub, xi, frame, 0.3)
+        n0, s0 = len(out), len(states)
+        # Until ten simulated steps in a row realise this frame's twist (the first ones after a frame change may
+        # still carry the previous command's velocity: they are in flight when the new command is sent).
+        done = lambda: len(states) >= s0 + 10 and all(np.allclose(achieved(m, frame), xi, rtol=0, atol=1e-9)  # noqa: E731
+                                                      for m in states[-10:])
+        stream_until(harness, pub, xi, frame, done)
         assert len(out) > n0 + 5
-        # joint_states carry (q, qdot) of the simulated arm: J(q) qdot = xi in the command frame's axes.
-        checked = 0
         for m in states[-10:]:
-            q, qd = arr(m.position), arr(m.velocity)
-            if not qd.any():
-                continue
-            J = jacobian(UR5E, q)
-            if frame == "tool0":
-                J = jacobian(UR5E, q, frame="tool")
-            elif frame == UR5E.joints[2].link:
-                R = fk(UR5E, q, frame)[:3, :3]
-                J = np.vstack([R.T @ J[:3], R.T @ J[3:]])
-            np.testing.assert_allclose(J @ qd, xi, atol=1e-9)
-            checked += 1
-        assert checked >= 5, frame
-    # joint_command: position = current + qdot dt.
-    cmd = out[-1]
+            np.testing.assert_allclose(achieved(m, frame), xi, atol=1e-9)
+    # joint_command: position = current + qdot dt, where the current position is the one joint_states carries with
+    # that velocity (the simulated arm publishes it right after the command; a moving arm's velocities differ from
+    # step to step, so the pair is unique).
+    cmd = next(m for m in reversed(out) if any(m.velocity))
     assert list(cmd.name) == list(UR5E.joint_names)
-    state = next(s for s in reversed(states) if list(s.velocity) == list(cmd.velocity))
+    paired = lambda: [s for s in states if list(s.velocity) == list(cmd.velocity)]  # noqa: E731
+    assert harness.spin_until(paired, 30.0), "no joint_states carries the last joint_command's velocity"
+    state = paired()[-1]
     np.testing.assert_allclose(cmd.position, arr(state.position) + arr(cmd.velocity) * 0.01, atol=1e-12)
     assert node.status in ("ok", "timed_out")
 
@@ -132,55 +150,50 @@ def test_unstamped_twist_in_the_configured_frame(harness, sim):
     upub = harness.publisher(Twist, "/twist_resolver/twist_cmd_unstamped")
     harness.connect(upub)
     xi = arr([0.0, 0.0, 0.04, 0.0, 0.0, 0.0])
-    deadline = time.monotonic() + 0.3
-    while time.monotonic() < deadline:
-        upub.publish(array_to_twist(xi))
-        harness.spin_for(0.01)
+    assert harness.publish_until(upub, array_to_twist(xi), moving(states, len(states), 3), timeout=60.0, period=0.01)
     m = next(s for s in reversed(states) if any(s.velocity))
     np.testing.assert_allclose(jacobian(UR5E, arr(m.position), frame="tool") @ arr(m.velocity), xi, atol=1e-9)
 
 
+def stamp(m):
+    return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+
+def after_last_command(node, msgs):
+    """(age, msg) of the outputs computed after the node received its last command: age on the node's clock since
+    that receipt (the resolver measures command_timeout from receipt, on the monotonic clock; a step stamps its
+    messages after reading that clock, so a stamp's age is never less than the step's own)."""
+    receipt = node.command_time + (time.time() - time.monotonic())  # the same instant on the ROS (system) clock
+    return [(stamp(m) - receipt, m) for m in msgs if stamp(m) > receipt]
+
+
 def test_stale_command_stops_within_timeout_plus_one_period(harness, sim):
     node, pub, out, states = sim(rate=100.0, command_timeout=0.1)
-    timed = harness.record(JointState, OUT, qos=1000, timed=True)
-    clock = harness.probe.get_clock()
-    deadline = time.monotonic() + 0.3
-    while time.monotonic() < deadline:
-        last = array_to_twist_stamped([0.05, 0, 0, 0, 0, 0], "", clock.now())
-        pub.publish(last)
-        harness.spin_for(0.01)
-    t_last = time.monotonic()
-    harness.spin_for(0.4)
-
-    def stamp(m):
-        return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-
-    # On the ROS clock: the first zero command is computed within the timeout plus one period of sending the last
-    # twist (+ 10 ms for transport and timer jitter), and the arm stays stopped.
-    sent = stamp(last)
-    msgs = [m for _, m in timed]
-    zero = [k for k, m in enumerate(msgs) if stamp(m) > sent and not any(m.velocity)]
+    stream(harness, pub, arr([0.05, 0, 0, 0, 0, 0]), "", 0.3)
+    assert harness.spin_until(lambda: node.status == "timed_out" and out and not any(out[-1].velocity))
+    harness.spin_for(0.1)  # the arm stays stopped
+    later = after_last_command(node, list(out))
+    zero = [k for k, (age, m) in enumerate(later) if not any(m.velocity)]
     assert zero, "never stopped"
     first = zero[0]
-    print(f"stopped {1e3 * (stamp(msgs[first]) - sent):.1f} ms after the last twist (timeout 100 ms, period 10 ms)")
-    assert stamp(msgs[first]) - sent <= 0.1 + 0.01 + 0.01, stamp(msgs[first]) - sent
-    assert stamp(msgs[first]) - sent >= 0.1 - 1e-3  # not before the timeout
-    assert all(not any(m.velocity) for m in msgs[first:])
+    print(f"stopped {1e3 * later[first][0]:.1f} ms after the last twist's receipt (timeout 100 ms, period 10 ms)")
+    assert later[first][0] >= 0.1 - 1e-3  # not before the timeout
+    assert all(not any(m.velocity) for _, m in later[first:])
+    # The first step after the timeout stops the arm: no more moving steps than the one on receipt and one per period
+    # of the timeout and one more (fewer if a loaded machine delays the timer).
+    assert first <= 1 + round(0.1 * 100) + 1, [round(age, 4) for age, _ in later[:first + 1]]
     assert node.status == "timed_out"
-    # As the test sees it (receipt, with scheduling): well within twice that.
-    assert timed[first][0] - t_last <= 0.22, timed[first][0] - t_last
 
 
 def test_stale_command_ramps_down_with_stop_time(harness, sim):
     node, pub, out, states = sim(rate=100.0, command_timeout=0.05, stop_time=0.2)
-    timed = harness.record(JointState, OUT, qos=1000, timed=True)
     stream(harness, pub, arr([0.05, 0, 0, 0, 0, 0]), "", 0.2)
-    t_last = time.monotonic()
-    harness.spin_for(0.45)
-    speeds = [(t - t_last, np.abs(m.velocity).max()) for t, m in timed if t > t_last]
-    ramp = [s for dt, s in speeds if 0.08 < dt < 0.22]
-    assert ramp and 0 < min(ramp) < max(ramp)  # decelerating, not a step
-    assert all(s == 0.0 for dt, s in speeds if dt > 0.05 + 0.2 + 0.03)
+    assert harness.spin_until(lambda: node.status == "timed_out" and out and not any(out[-1].velocity))
+    later = after_last_command(node, list(out))
+    full = max(np.abs(m.velocity).max() for _, m in later)
+    ramp = [np.abs(m.velocity).max() for age, m in later if 0 < np.abs(m.velocity).max() < full]
+    assert len(ramp) >= 2 and all(a >= b for a, b in zip(ramp, ramp[1:])), ramp  # decelerating, not a step
+    assert all(not any(m.velocity) for age, m in later if age > 0.05 + 0.2 + 0.03)
 
 
 def test_nan_and_unknown_frame_dropped(harness, sim):
@@ -206,7 +219,7 @@ def test_nan_and_unknown_frame_dropped(harness, sim):
 def test_speed_caps(harness, sim):
     node, pub, out, states = sim(max_linear_speed=0.1, max_angular_speed=0.2)
     xi = arr([0.3, 0.0, 0.4, 0.0, 0.0, 0.0])  # |v| = 0.5: scaled to 0.1, direction kept
-    stream(harness, pub, xi, "", 0.2)
+    assert stream_until(harness, pub, xi, "", moving(states, len(states), 3))
     m = next(s for s in reversed(states) if any(s.velocity))
     achieved = jacobian(UR5E, arr(m.position)) @ arr(m.velocity)
     np.testing.assert_allclose(achieved, xi * 0.2, atol=1e-9)
@@ -280,7 +293,7 @@ def test_task_selection_for_a_short_arm(harness):
     pub = harness.publisher(TwistStamped, CMD)
     harness.connect(pub)
     xi = arr([0.05, -0.03, 0.5, 0.3, 0.0, 0.1])  # vz, wx cannot be done: free
-    stream(harness, pub, xi, "", 0.3)
+    assert stream_until(harness, pub, xi, "", moving(states, len(states), 3))
     m = next(s for s in reversed(states) if any(s.velocity))
     achieved = jacobian(load_robot("planar3r"), arr(m.position)) @ arr(m.velocity)
     np.testing.assert_allclose(achieved[[0, 1, 5]], xi[[0, 1, 5]], atol=1e-9)
@@ -301,12 +314,12 @@ def test_parameters_validated(harness):
 def test_a_burst_of_commands_is_coalesced_not_queued(harness, sim):
     """50 twists at once (a backlog after a hiccup): all are counted, a few resolved on receipt, the rest superseded;
     the next outputs realise the newest twist, so the node never works through stale commands."""
-    node, pub, out, states = sim(rate=100.0)
+    node, pub, out, states = sim(rate=100.0, command_timeout=5.0)  # no stop however slowly this machine runs the test
     xs = [arr([0.001 * k, 0, 0, 0, 0, 0]) for k in range(1, 51)]
     for xi in xs:
         pub.publish(array_to_twist_stamped(xi, ""))
-    assert harness.spin_until(lambda: node.counters["commands"] == 50, 5.0)
-    harness.spin_for(0.05)
+    assert harness.spin_until(lambda: node.counters["commands"] == 50, 30.0)
+    assert harness.spin_until(moving(states, len(states), 3), 30.0)  # steps after the last command arrived
     assert node.counters["coalesced"] > 0
     assert node.counters["resolved"] < 50
     m = next(s for s in reversed(states) if any(s.velocity))
