@@ -1,4 +1,5 @@
-"""Small dense factorisations in compiled code: the singular value decomposition of a Jacobian-sized matrix.
+"""Small dense factorisations in compiled code: the singular value decomposition of a Jacobian-sized matrix, and
+the eigenvalues of a block of small symmetric matrices.
 
 numba compiles ``np.linalg`` only through SciPy's LAPACK, which velkin does not depend on; the
 matrices here are at most a few dozen entries (6 x n), where a plain loop beats a LAPACK call anyway.
@@ -18,8 +19,15 @@ sweeps converge quadratically, 4-7 sweeps for a 6 x 7 Jacobian. A column shorter
 zero to working precision and is no longer rotated (else a null column of a wide A would be
 rotated on until it underflows).
 
-Every function writes into caller-owned buffers and allocates nothing. For m < n the last n - m columns of W are (numerically) zero and the matching
-columns of V span the null space of A.
+The SVD kernels write into caller-owned buffers and allocate nothing. For m < n the last n - m columns of W are
+(numerically) zero and the matching columns of V span the null space of A.
+
+Symmetric eigenvalues (``jacobi_eigenvalues_block``): two-sided cyclic Jacobi (GVL Algorithm 8.5.3) on
+JACOBI_BLOCK matrices at once, stored (k, k, B) so that every rotation's loop over the block runs as
+vector instructions. The batched singularity metrics (velkin_core.singularity.batch_metrics) take the
+singular values from the eigenvalues of the Gram matrices J J^T with it: the speed of a batch matters
+there, and singular values below ~1e-7 s1 (the squared condition number above) are far below any
+useful threshold. ``symmetric_eigenvalues_3`` is the same solver for stacks of 3 x 3 matrices.
 """
 
 import math
@@ -30,6 +38,7 @@ from .jit import kernel
 
 _EPS = 2.220446049250313e-16
 MAX_SWEEPS = 60
+JACOBI_BLOCK = 64  # matrices per block of jacobi_eigenvalues_block: the lanes its vector loops run over
 
 
 @kernel
@@ -276,3 +285,124 @@ def _sort_descending(s, k):
             s[i + 1] = s[i]
             i -= 1
         s[i + 1] = x
+
+
+# --- eigenvalues of symmetric matrices: cyclic Jacobi over a block of matrices at once ------------------------
+
+
+@kernel
+def diagonal_is_converged(A, k, c):
+    """Whether the diagonal of the symmetric A[:k, :k, c] (upper triangle) gives its eigenvalues to 1e-16 |D|
+    (D its diagonal): the off-diagonal part E is below 1e-16 |D| (Weyl: |lambda_i - a_ii| <= |E|), or every a_ii
+    is isolated from the other diagonal entries by delta_i >= 2 |E| and its row's off-diagonal norm r_i is small
+    enough that r_i^2 / (delta_i - |E|) <= 2 r_i^2 / delta_i <= 1e-16 |D| (the quadratic residual bound
+    |lambda - theta| <= |r|^2 / gap for the Rayleigh quotient theta = a_ii of e_i, gap >= delta_i - |E| by Weyl;
+    Parlett, The Symmetric Eigenvalue Problem, ch. 11). The second test saves the last sweep of a Jacobi
+    diagonalisation when the eigenvalues are apart, the first is the one left when they cluster.
+    Frobenius norms."""
+    off, diag = 0.0, 0.0
+    for p in range(k):
+        diag += A[p, p, c] * A[p, p, c]
+        for q in range(p + 1, k):
+            off += A[p, q, c] * A[p, q, c]
+    if off <= 1e-32 * diag:
+        return True
+    scale = 1e-16 * math.sqrt(diag)
+    E = math.sqrt(off)
+    for i in range(k):
+        row, delta = 0.0, np.inf
+        for j in range(k):
+            if j != i:
+                x = A[i, j, c] if i < j else A[j, i, c]
+                row += x * x
+                delta = min(delta, abs(A[i, i, c] - A[j, j, c]))
+        if delta < 2.0 * E or 2.0 * row > scale * delta:
+            return False
+    return True
+
+
+@kernel
+def jacobi_eigenvalues_block(A, k, rotation):
+    """Diagonalise a block of symmetric matrices A (k, k, B), upper triangles, one matrix per last index, by cyclic
+    Jacobi rotations (Golub & Van Loan, Matrix Computations, 4th ed., alg. 8.5.3): the eigenvalues are left on the
+    diagonals (unsorted). rotation (2, B) is scratch. All B matrices take the same rotations' steps, so the loops
+    over the block run as vector instructions; sweeps go on until every diagonal gives its eigenvalues to
+    1e-16 times its norm (diagonal_is_converged; quadratic convergence: 4 to 6 sweeps for 6x6), at most 16.
+
+    Each rotation zeroes a_pq: theta = (a_qq - a_pp) / (2 a_pq), t = sign(theta) / (|theta| + sqrt(theta^2 + 1)),
+    computed as t = 2 a_pq sign(delta) / (|delta| + sqrt(delta^2 + 4 a_pq^2)), delta = a_qq - a_pp (0 when a_pq = 0);
+    h = sqrt(t^2 + 1), c = 1 / h, s = t c; a_pp -= t a_pq, a_qq += t a_pq and, with tau = s / (1 + c) = t / (1 + h),
+    for r != p, q: a_rp -= s (a_rq + tau a_rp), a_rq += s (a_rp - tau a_rq) (Rutishauser's form). The divisions
+    and square roots bound the speed: two of each per rotation.
+    """
+    B = A.shape[2]
+    for _ in range(16):
+        converged = True
+        for c in range(B):
+            if not diagonal_is_converged(A, k, c):
+                converged = False
+                break
+        if converged:
+            return
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                for c in range(B):
+                    apq, app, aqq = A[p, q, c], A[p, p, c], A[q, q, c]
+                    delta = aqq - app
+                    t = math.copysign(1.0, delta) * 2.0 * apq / (abs(delta) + math.sqrt(delta * delta + 4.0 * apq * apq))
+                    t = 0.0 if apq == 0.0 else t
+                    h = math.sqrt(t * t + 1.0)
+                    inverse = 1.0 / (h * (1.0 + h))
+                    A[p, p, c] = app - t * apq
+                    A[q, q, c] = aqq + t * apq
+                    A[p, q, c] = 0.0
+                    rotation[0, c] = t * (1.0 + h) * inverse  # s = t c, c = 1 / h
+                    rotation[1, c] = t * h * inverse  # tau = s / (1 + c) = t / (1 + h)
+                for r in range(k):
+                    if r == p or r == q:
+                        continue
+                    i1, j1 = (r, p) if r < p else (p, r)
+                    i2, j2 = (r, q) if r < q else (q, r)
+                    for c in range(B):
+                        sn, tau = rotation[0, c], rotation[1, c]
+                        arp, arq = A[i1, j1, c], A[i2, j2, c]
+                        A[i1, j1, c] = arp - sn * (arq + tau * arp)
+                        A[i2, j2, c] = arq + sn * (arp - tau * arq)
+
+
+@kernel
+def descending_diagonal_into(A, k, c, out):
+    """out[:k] = the diagonal of A[:k, :k, c], descending (insertion sort)."""
+    for i in range(k):
+        x = A[i, i, c]
+        j = i
+        while j > 0 and out[j - 1] < x:
+            out[j] = out[j - 1]
+            j -= 1
+        out[j] = x
+
+
+@kernel
+def symmetric_eigenvalues_block(A, out):
+    """Eigenvalues (descending) of symmetric 3x3 matrices A (N, 3, 3) into out (N, 3), by jacobi_eigenvalues_block
+    over blocks of JACOBI_BLOCK matrices."""
+    B, rotation = np.empty((3, 3, JACOBI_BLOCK)), np.empty((2, JACOBI_BLOCK))
+    N = A.shape[0]
+    for start in range(0, N, JACOBI_BLOCK):
+        size = min(JACOBI_BLOCK, N - start)
+        for c in range(JACOBI_BLOCK):
+            for a in range(3):
+                for b in range(a, 3):
+                    B[a, b, c] = A[start + c, a, b] if c < size else (1.0 if a == b else 0.0)
+        jacobi_eigenvalues_block(B, 3, rotation)
+        for c in range(size):
+            descending_diagonal_into(B, 3, c, out[start + c])
+
+
+def symmetric_eigenvalues_3(A):
+    """Eigenvalues (descending) of symmetric 3x3 matrices (..., 3, 3), absolute accuracy ~ eps |A| (Jacobi rotations,
+    symmetric_eigenvalues_block)."""
+    A = np.asarray(A, dtype=float)
+    out = np.empty(A.shape[:-2] + (3,))
+    symmetric_eigenvalues_block(np.ascontiguousarray(A.reshape(-1, 3, 3)), out.reshape(-1, 3))
+    return out

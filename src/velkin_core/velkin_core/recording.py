@@ -205,7 +205,7 @@ class RecordingAnalyzer:
 
     wrench_frame: the axes of the wrenches fed to ``add``, 'base' or 'tool' (always at the tool origin).
     keep_events: events stored per kind (all are counted); plot_points: the most plot buckets kept.
-    on_metrics: called with the ``singularity.Metrics`` of each batch of samples as it is finalised (every
+    on_metrics: called with the ``manipulability.Metrics`` of each batch of samples as it is finalised (every
     sample exactly once, in time order), e.g. to histogram σmin without a second evaluation.
     """
 

@@ -5,44 +5,28 @@ axes. Only the rows of the arm's task count (``ArmStructure.task``): all six for
 shorter arms the rows their motion spans, e.g. vx, vy for planar2r, vx, vy, vz, wz for the SCARA.
 r is the generic rank of the task Jacobian (its rank at a regular configuration).
 
-Metrics: singular values s1 >= s2 >= ...; numerical rank (s_i > tol, ``rank_tolerance``);
-Yoshikawa's manipulability w = s1 ... s_r = sqrt(det(J J^T)) (Yoshikawa 1985; Lynch & Park
-sec. 5.4, mu_3); condition number s1 / s_r and its inverse; s_r, the smallest singular value. Each
-also for the translational rows J_v and the rotational rows J_w alone. Ellipsoids (Lynch & Park
-sec. 5.4, seed 004): principal axes of J_v J_v^T (J_w J_w^T) with semi-axes its singular values;
-the force (moment) ellipsoid of (J_v J_v^T)^-1 has the same axes and semi-axes 1 / s_i.
+Where the parts live (every public name of them is also importable from here):
+
+- ``manipulability``: the metrics of singular values (rank, Yoshikawa's w, condition number, s_r) and
+  the manipulability and force ellipsoids (Lynch & Park sec. 5.4, seed 004);
+- ``singularity_classes``: the arm/wrist decoupling of the model (``ArmStructure``) and the class
+  measures wrist, elbow, shoulder (Spong sec. 4.9, seeds 000 and 003);
+- ``linalg``: the factorisations in compiled code, the Jacobi SVD and the block Jacobi eigen-solver;
+- this module: the analysis that puts them together, ``SingularityAnalyzer``, and its batches.
 
 A configuration is singular when s_r <= ``sigma_threshold``; then the lost directions are the
 left singular vectors u_i (i <= r) with s_i <= threshold and the null space the right singular
-vectors of those and of the always-free directions (i > number of rows).
-
-Classes (public names, ``CLASSES``; Spong sec. 4.9, seeds 000 and 003) are geometric conditions
-tested on the model's joint axes. The arm joints are the first r_v (generic rank of J_v), the
-wrist joints the rest. W is the wrist point: the centre of a spherical wrist; otherwise, for the
-elbow test, the point of the first wrist axis nearest the second (UR: on axis 4) and, for the
-shoulder test, the point where the last two axes meet (UR: wrist 2 and 3); the tool origin for
-arms without a wrist.
-
-- ``"wrist"``: the wrist axes lose a direction, det[z4 z5 z6] = 0 (theta5 = 0 or pi on spherical
-  and UR-type wrists): det(J22) = 0 of the decoupled split det(J) = det(J11) det(J22).
-- ``"elbow"``: the parallel elbow axes and W are coplanar, the arm stretched or folded (theta3 = 0
-  or pi on the elbow arm, PUMA and UR; theta2 = 0 or pi on the SCARA and planar arms).
-- ``"shoulder"``: W on the axis of joint 1 (z0), or, with a shoulder offset, in the plane through
-  z0 parallel to joint 2's axis: joint 1 no longer moves it independently.
-
-For a spherical wrist these are the factors of det(J11) and det(J22); for the UR family (three
-parallel axes, the last two axes meeting) the same three factors divide det(J). Arms with more
-than six joints get no class. Kinds (``KINDS``): ``"boundary"`` when, to second order, the tool can
-leave only to one side along the lost direction (a fold: stretched, folded, or a shoulder offset's
-inner cylinder); ``"interior"`` when it can move both ways or the second-order term vanishes (aligned
-axes). The test runs at the nearest singular configuration (``SingularityAnalyzer.nearest_singular``).
+vectors of those and of the always-free directions (i > number of rows). Its kind (boundary or
+interior) comes from the second-order term at the nearest singular configuration
+(``SingularityAnalyzer.nearest_singular``, ``SingularityAnalyzer.kind``).
 
 Batches (``SingularityAnalyzer.metrics``) run in compiled code (``batch_metrics``), allocation-free:
 the singular values come from the eigenvalues of the Gram matrices J J^T (of the task rows and of
-the 3x3 blocks of J_v, J_w; Jacobi rotations over blocks of 64 configurations): values below
-~1e-7 s1 are not resolved, far below any useful threshold (above 1e-3 s1 they equal the SVD's
-to 1e-12). Chunks of the batch run on a small thread pool (the kernels release the GIL). One
-configuration (``analyze``) uses numpy's SVD, which also gives the singular vectors.
+the 3x3 blocks of J_v, J_w; Jacobi rotations over blocks of 64 configurations,
+``linalg.jacobi_eigenvalues_block``): values below ~1e-7 s1 are not resolved, far below any useful
+threshold (above 1e-3 s1 they equal the SVD's to 1e-12). Chunks of the batch run on a small thread
+pool (the kernels release the GIL). One configuration (``analyze``) uses numpy's SVD, which also gives
+the singular vectors.
 """
 
 import math
@@ -53,216 +37,74 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chain import BASE, jacobian_columns_into, link_poses_into, reference_pose_into
-from .chain import cross as cross3  # the compiled tuple form; `cross` below is the numpy one of kinematics
 from .errors import VelkinError
 from .jdot import jacobian_dot
 from .jit import kernel
 from .kinematics import cross, jacobian, reference_target
+from .linalg import (
+    JACOBI_BLOCK,
+    descending_diagonal_into,
+    diagonal_is_converged,
+    jacobi_eigenvalues_block,
+    symmetric_eigenvalues_3,
+    symmetric_eigenvalues_block,
+)
+from .manipulability import (
+    Ellipsoid,
+    Metrics,
+    condition_number,
+    force_ellipsoid,
+    force_ellipsoid_of,
+    inverse_condition,
+    manipulability,
+    manipulability_ellipsoid,
+    manipulability_gradient,
+    metrics_from_singular_values,
+    metrics_from_table,
+    metrics_into,
+    metrics_rows,
+    numerical_rank,
+    rank_tolerance,
+)
+from .singularity_classes import (
+    CLASS_THRESHOLD,
+    CLASSES,
+    KINDS,
+    ROWS,
+    ArmStructure,
+    arm_structure,
+    axis_lines,
+    axis_lines_into,
+    class_measures_into,
+    class_measures_rows,
+    classes_into,
+    closest_point,
+    closest_point_into,
+    natural_task,
+    task_rows,
+)
 
-ROWS = ("vx", "vy", "vz", "wx", "wy", "wz")
-CLASSES = ("wrist", "elbow", "shoulder")
-KINDS = ("boundary", "interior")
+# This module's names and, re-exported, those of its parts (the names velkin_core.singularity has always had).
+__all__ = [
+    "Analysis", "BatchAnalysis", "GRAM_RANK_RTOL", "SIGMA_THRESHOLD", "SingularityAnalyzer", "batch_metrics", "gram_into",
+    "task_gram_into",
+    # linalg
+    "descending_diagonal_into", "diagonal_is_converged", "jacobi_eigenvalues_block", "symmetric_eigenvalues_3",
+    "symmetric_eigenvalues_block",
+    # manipulability
+    "Ellipsoid", "Metrics", "condition_number", "force_ellipsoid", "inverse_condition", "manipulability",
+    "manipulability_ellipsoid", "manipulability_gradient", "metrics_from_singular_values", "metrics_into", "metrics_rows",
+    "numerical_rank", "rank_tolerance",
+    # singularity_classes
+    "CLASSES", "CLASS_THRESHOLD", "KINDS", "ROWS", "ArmStructure", "arm_structure", "axis_lines", "axis_lines_into",
+    "class_measures_into", "class_measures_rows", "classes_into", "closest_point", "closest_point_into", "natural_task",
+    "task_rows",
+]
+
 SIGMA_THRESHOLD = 1e-3
-CLASS_THRESHOLD = 0.01
-_SAMPLES = 6
-_PARALLEL = 1e-9
 _BATCH_CHUNK = 4096  # configurations per thread-pool task
-_BLOCK = 64  # configurations per Jacobi block (batch_metrics)
 GRAM_RANK_RTOL = 1e-7  # rank tolerance relative to s1 for Gram-matrix singular values (batches)
 _POOL = ThreadPoolExecutor(max(1, min(os.cpu_count() or 1, 8)), thread_name_prefix="velkin-singularity")
-
-
-# --- compiled kernels: one configuration at a time; batches loop inside compiled code ---------------------
-
-
-@kernel
-def _dot3(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@kernel
-def _perpendicular_into(x, z, out):
-    """out = x - (x.z) z: the part of x orthogonal to the unit vector z."""
-    d = _dot3(x, z)
-    for i in range(3):
-        out[i] = x[i] - d * z[i]
-
-
-@kernel
-def axis_lines_into(J, p, z, o):
-    """Joint axes as lines from a base-frame Jacobian J (6, n) at the tool point p (3,): unit directions z (n, 3) and
-    the points o (n, 3) on them nearest p. Revolute columns are [z x (p - o); z] (Spong eq. 4.53), so o = p + z x v."""
-    for i in range(J.shape[1]):
-        z[i, 0], z[i, 1], z[i, 2] = J[3, i], J[4, i], J[5, i]
-        zv = cross3(z[i], (J[0, i], J[1, i], J[2, i]))
-        o[i, 0], o[i, 1], o[i, 2] = p[0] + zv[0], p[1] + zv[1], p[2] + zv[2]
-
-
-@kernel
-def closest_point_into(o1, d1, o2, d2, out):
-    """Point of line (o1, d1) nearest line (o2, d2), unit directions, not parallel: o1 + s d1 with
-    s = (b e - d) / (1 - b^2), b = d1.d2, d = d1.(o1 - o2), e = d2.(o1 - o2)."""
-    w0, w1, w2 = o1[0] - o2[0], o1[1] - o2[1], o1[2] - o2[2]
-    b = _dot3(d1, d2)
-    e = d2[0] * w0 + d2[1] * w1 + d2[2] * w2
-    d = d1[0] * w0 + d1[1] * w1 + d1[2] * w2
-    s = (b * e - d) / (1.0 - b * b)
-    for i in range(3):
-        out[i] = o1[i] + s * d1[i]
-
-
-@kernel
-def class_measures_into(J, p, wrist, elbow, shoulder, reach, z, o, scratch, out):
-    """Class measures (module docstring) of one configuration into out (3,) in the order of CLASSES, NaN where a
-    class does not apply: J (6, n) base frame at the tool point p (3,); wrist: wrist joint indices (0..3 of them);
-    elbow: the parallel elbow pair or (-1, -1); shoulder: whether the shoulder class applies; reach: the length
-    scale; z, o (n, 3) and scratch (5, 3): caller-owned buffers.
-
-    wrist: |det[z_a z_b z_c]| for three wrist axes, |z_a x z_b| for two. elbow: |sin| of the angle between the
-    links o_i -> o_j -> W seen along the elbow axes z_i, |z.(a x b)| / (|a| |b|) with a, b the parts of o_j - o_i and
-    W - o_j orthogonal to z_i. shoulder: |n.(W' - o_0)| / (|n| reach), n = z_0 x z_1 (distance of W' from the plane
-    through axis 1 parallel to axis 2).
-    """
-    axis_lines_into(J, p, z, o)
-    first, last, u = scratch[0], scratch[1], scratch[2]
-    out[0] = out[1] = out[2] = np.nan
-    k = wrist.shape[0]
-    if k >= 2:
-        if k == 3:
-            u[0], u[1], u[2] = cross3(z[wrist[1]], z[wrist[2]])
-            out[0] = abs(_dot3(z[wrist[0]], u))
-        else:
-            u[0], u[1], u[2] = cross3(z[wrist[0]], z[wrist[1]])
-            out[0] = math.sqrt(_dot3(u, u))
-        closest_point_into(o[wrist[0]], z[wrist[0]], o[wrist[1]], z[wrist[1]], first)
-        closest_point_into(o[wrist[k - 2]], z[wrist[k - 2]], o[wrist[k - 1]], z[wrist[k - 1]], last)
-    else:
-        src = o[wrist[0]] if k == 1 else p
-        for r in range(3):
-            first[r] = last[r] = src[r]
-    if elbow[0] >= 0:
-        i, j = elbow[0], elbow[1]
-        a, b = scratch[3], scratch[4]
-        for r in range(3):
-            u[r] = o[j, r] - o[i, r]
-        _perpendicular_into(u, z[i], a)
-        for r in range(3):
-            u[r] = first[r] - o[j, r]
-        _perpendicular_into(u, z[i], b)
-        na, nb = math.sqrt(_dot3(a, a)), math.sqrt(_dot3(b, b))
-        u[0], u[1], u[2] = cross3(a, b)
-        out[1] = abs(_dot3(z[i], u)) / max(na * nb, 1e-300)
-    if shoulder:
-        u[0], u[1], u[2] = cross3(z[0], z[1])
-        w0, w1, w2 = last[0] - o[0, 0], last[1] - o[0, 1], last[2] - o[0, 2]
-        out[2] = abs(u[0] * w0 + u[1] * w1 + u[2] * w2) / (math.sqrt(_dot3(u, u)) * reach)
-
-
-@kernel
-def classes_into(measures, applies, singular, threshold, out):
-    """out (3,) bool: an applicable class c (``applies[c]``) holds when the configuration is singular and its measure
-    is <= threshold or the smallest of the applicable measures (none is the smallest when one of them is NaN)."""
-    low = np.inf
-    for c in range(3):
-        if applies[c]:
-            low = measures[c] if math.isnan(measures[c]) else min(low, measures[c])
-            if math.isnan(low):
-                break
-    for c in range(3):
-        m = measures[c]
-        out[c] = applies[c] and singular and (m <= threshold or m == low)
-
-
-@kernel
-def diagonal_is_converged(A, k, c):
-    """Whether the diagonal of the symmetric A[:k, :k, c] (upper triangle) gives its eigenvalues to 1e-16 |D|
-    (D its diagonal): the off-diagonal part E is below 1e-16 |D| (Weyl: |lambda_i - a_ii| <= |E|), or every a_ii
-    is isolated from the other diagonal entries by delta_i >= 2 |E| and its row's off-diagonal norm r_i is small
-    enough that r_i^2 / (delta_i - |E|) <= 2 r_i^2 / delta_i <= 1e-16 |D| (the quadratic residual bound
-    |lambda - theta| <= |r|^2 / gap for the Rayleigh quotient theta = a_ii of e_i, gap >= delta_i - |E| by Weyl;
-    Parlett, The Symmetric Eigenvalue Problem, ch. 11). The second test saves the last sweep of a Jacobi
-    diagonalisation when the eigenvalues are apart, the first is the one left when they cluster.
-    Frobenius norms."""
-    off, diag = 0.0, 0.0
-    for p in range(k):
-        diag += A[p, p, c] * A[p, p, c]
-        for q in range(p + 1, k):
-            off += A[p, q, c] * A[p, q, c]
-    if off <= 1e-32 * diag:
-        return True
-    scale = 1e-16 * math.sqrt(diag)
-    E = math.sqrt(off)
-    for i in range(k):
-        row, delta = 0.0, np.inf
-        for j in range(k):
-            if j != i:
-                x = A[i, j, c] if i < j else A[j, i, c]
-                row += x * x
-                delta = min(delta, abs(A[i, i, c] - A[j, j, c]))
-        if delta < 2.0 * E or 2.0 * row > scale * delta:
-            return False
-    return True
-
-
-@kernel
-def jacobi_eigenvalues_block(A, k, rotation):
-    """Diagonalise a block of symmetric matrices A (k, k, B), upper triangles, one matrix per last index, by cyclic
-    Jacobi rotations (Golub & Van Loan, Matrix Computations, 4th ed., alg. 8.5.3): the eigenvalues are left on the
-    diagonals (unsorted). rotation (2, B) is scratch. All B matrices take the same rotations' steps, so the loops
-    over the block run as vector instructions; sweeps go on until every diagonal gives its eigenvalues to
-    1e-16 times its norm (diagonal_is_converged; quadratic convergence: 4 to 6 sweeps for 6x6), at most 16.
-
-    Each rotation zeroes a_pq: theta = (a_qq - a_pp) / (2 a_pq), t = sign(theta) / (|theta| + sqrt(theta^2 + 1)),
-    computed as t = 2 a_pq sign(delta) / (|delta| + sqrt(delta^2 + 4 a_pq^2)), delta = a_qq - a_pp (0 when a_pq = 0);
-    h = sqrt(t^2 + 1), c = 1 / h, s = t c; a_pp -= t a_pq, a_qq += t a_pq and, with tau = s / (1 + c) = t / (1 + h),
-    for r != p, q: a_rp -= s (a_rq + tau a_rp), a_rq += s (a_rp - tau a_rq) (Rutishauser's form). The divisions
-    and square roots bound the speed: two of each per rotation.
-    """
-    B = A.shape[2]
-    for _ in range(16):
-        converged = True
-        for c in range(B):
-            if not diagonal_is_converged(A, k, c):
-                converged = False
-                break
-        if converged:
-            return
-        for p in range(k - 1):
-            for q in range(p + 1, k):
-                for c in range(B):
-                    apq, app, aqq = A[p, q, c], A[p, p, c], A[q, q, c]
-                    delta = aqq - app
-                    t = math.copysign(1.0, delta) * 2.0 * apq / (abs(delta) + math.sqrt(delta * delta + 4.0 * apq * apq))
-                    t = 0.0 if apq == 0.0 else t
-                    h = math.sqrt(t * t + 1.0)
-                    inverse = 1.0 / (h * (1.0 + h))
-                    A[p, p, c] = app - t * apq
-                    A[q, q, c] = aqq + t * apq
-                    A[p, q, c] = 0.0
-                    rotation[0, c] = t * (1.0 + h) * inverse  # s = t c, c = 1 / h
-                    rotation[1, c] = t * h * inverse  # tau = s / (1 + c) = t / (1 + h)
-                for r in range(k):
-                    if r == p or r == q:
-                        continue
-                    i1, j1 = (r, p) if r < p else (p, r)
-                    i2, j2 = (r, q) if r < q else (q, r)
-                    for c in range(B):
-                        sn, tau = rotation[0, c], rotation[1, c]
-                        arp, arq = A[i1, j1, c], A[i2, j2, c]
-                        A[i1, j1, c] = arp - sn * (arq + tau * arp)
-                        A[i2, j2, c] = arq + sn * (arp - tau * arq)
-
-
-@kernel
-def descending_diagonal_into(A, k, c, out):
-    """out[:k] = the diagonal of A[:k, :k, c], descending (insertion sort)."""
-    for i in range(k):
-        x = A[i, i, c]
-        j = i
-        while j > 0 and out[j - 1] < x:
-            out[j] = out[j - 1]
-            j -= 1
-        out[j] = x
 
 
 @kernel
@@ -270,32 +112,6 @@ def _roots_into(x, k):
     """x[:k] <- sqrt(max(x, 0)): singular values from the eigenvalues of a Gram matrix."""
     for i in range(k):
         x[i] = math.sqrt(max(x[i], 0.0))
-
-
-@kernel
-def metrics_into(s, r, tol, out):
-    """Measures of singular values s (k,) descending, generic rank r, rank tolerance tol, into out (5,):
-    [numerical rank (count of s_i > tol), manipulability w = s_1 ... s_r (Yoshikawa 1985: sqrt(det(J J^T))),
-    condition number s_1 / s_r (inf when s_r is not > 0), its inverse s_r / s_1 (0 when s_1 is not > 0), s_r]."""
-    rank, w = 0, 1.0
-    for i in range(s.shape[0]):
-        if s[i] > tol:
-            rank += 1
-    for i in range(r):
-        w *= s[i]
-    last = s[r - 1]
-    out[0] = rank
-    out[1] = w
-    out[2] = s[0] / last if last > 0 else np.inf
-    out[3] = last / s[0] if s[0] > 0 else 0.0
-    out[4] = last
-
-
-@kernel
-def metrics_rows(S, r, tol, out):
-    """metrics_into for each row of S (N, k) with tolerances tol (N,): out (N, 5)."""
-    for i in range(S.shape[0]):
-        metrics_into(S[i], r, tol[i], out[i])
 
 
 @kernel
@@ -330,7 +146,7 @@ def gram_into(J, G):
 @kernel
 def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, reach, applies, thresholds,
                   J, T, S, Sv, Sw, M, measures, classes, singular):
-    """Singularity metrics of a batch Q (N, n) (SingularityAnalyzer.metrics), in blocks of _BLOCK configurations.
+    """Singularity metrics of a batch Q (N, n) (SingularityAnalyzer.metrics), in blocks of JACOBI_BLOCK configurations.
 
     Per configuration i: base-frame Jacobian J[i] (6, n) and tool pose T[i] (3, 4) (chain.jacobian_batch's
     arithmetic); G = J J^T; the task singular values S[i] from the eigenvalues of its Gram matrix (task_gram_into)
@@ -342,19 +158,19 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
     n, N, k, kb = chain.shape[0], Q.shape[0], S.shape[1], Sv.shape[1]
     poses, G, e = np.empty((n, 3, 4)), np.empty((6, 6)), np.empty(3)
     z, o, scratch, p = np.empty((n, 3)), np.empty((n, 3)), np.empty((5, 3)), np.empty(3)
-    A, rotation = np.empty((k, k, _BLOCK)), np.empty((2, _BLOCK))
-    B, rotation_b = np.empty((3, 3, 2 * _BLOCK)), np.empty((2, 2 * _BLOCK))  # J_v J_v^T, then J_w J_w^T
+    A, rotation = np.empty((k, k, JACOBI_BLOCK)), np.empty((2, JACOBI_BLOCK))
+    B, rotation_b = np.empty((3, 3, 2 * JACOBI_BLOCK)), np.empty((2, 2 * JACOBI_BLOCK))  # J_v J_v^T, then J_w J_w^T
     any_class = applies[0] or applies[1] or applies[2]
-    for start in range(0, N, _BLOCK):
-        size = min(_BLOCK, N - start)
-        for c in range(_BLOCK):
+    for start in range(0, N, JACOBI_BLOCK):
+        size = min(JACOBI_BLOCK, N - start)
+        for c in range(JACOBI_BLOCK):
             if c >= size:  # pad the block with identity matrices (no rotations)
                 for a in range(k):
                     for b in range(a, k):
                         A[a, b, c] = 1.0 if a == b else 0.0
                 for a in range(3):
                     for b in range(a, 3):
-                        B[a, b, c] = B[a, b, _BLOCK + c] = 1.0 if a == b else 0.0
+                        B[a, b, c] = B[a, b, JACOBI_BLOCK + c] = 1.0 if a == b else 0.0
                 continue
             i = start + c
             Ji = J[i]
@@ -365,14 +181,14 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
             task_gram_into(Ji, rows, G, A, c)
             for a in range(3):
                 for b in range(a, 3):
-                    B[a, b, c], B[a, b, _BLOCK + c] = G[a, b], G[3 + a, 3 + b]
+                    B[a, b, c], B[a, b, JACOBI_BLOCK + c] = G[a, b], G[3 + a, 3 + b]
         jacobi_eigenvalues_block(A, k, rotation)
         jacobi_eigenvalues_block(B, 3, rotation_b)
         for c in range(size):
             i = start + c
             descending_diagonal_into(A, k, c, S[i])
             _roots_into(S[i], k)
-            for X, lane, row in ((Sv, c, 1), (Sw, _BLOCK + c, 2)):
+            for X, lane, row in ((Sv, c, 1), (Sw, JACOBI_BLOCK + c, 2)):
                 descending_diagonal_into(B, 3, lane, e)
                 _roots_into(e, kb)
                 for a in range(kb):
@@ -384,282 +200,6 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
                 p[0], p[1], p[2] = T[i, 0, 3], T[i, 1, 3], T[i, 2, 3]
                 class_measures_into(J[i], p, wrist, elbow, shoulder, reach, z, o, scratch, measures[i])
                 classes_into(measures[i], applies, singular[i], thresholds[1], classes[i])
-
-
-@kernel
-def symmetric_eigenvalues_block(A, out):
-    """Eigenvalues (descending) of symmetric 3x3 matrices A (N, 3, 3) into out (N, 3), by jacobi_eigenvalues_block
-    over blocks of _BLOCK matrices."""
-    B, rotation = np.empty((3, 3, _BLOCK)), np.empty((2, _BLOCK))
-    N = A.shape[0]
-    for start in range(0, N, _BLOCK):
-        size = min(_BLOCK, N - start)
-        for c in range(_BLOCK):
-            for a in range(3):
-                for b in range(a, 3):
-                    B[a, b, c] = A[start + c, a, b] if c < size else (1.0 if a == b else 0.0)
-        jacobi_eigenvalues_block(B, 3, rotation)
-        for c in range(size):
-            descending_diagonal_into(B, 3, c, out[start + c])
-
-
-@kernel
-def class_measures_rows(J, P, wrist, elbow, shoulder, reach, applies, singular, threshold, measures, classes):
-    """class_measures_into and classes_into for each configuration of J (N, 6, n), P (N, 3), singular (N,):
-    measures (N, 3), classes (N, 3)."""
-    n = J.shape[2]
-    z, o, scratch = np.empty((n, 3)), np.empty((n, 3)), np.empty((5, 3))
-    for k in range(J.shape[0]):
-        class_measures_into(J[k], P[k], wrist, elbow, shoulder, reach, z, o, scratch, measures[k])
-        classes_into(measures[k], applies, singular[k], threshold, classes[k])
-
-
-# --- the metrics as functions of arrays (over the kernels) --------------------------------------------------
-
-
-def rank_tolerance(s, shape):
-    """s1 max(m, n) eps, per configuration: numpy.linalg.matrix_rank's default tolerance."""
-    return s[..., 0] * max(shape[-2:]) * np.finfo(float).eps
-
-
-def _metric_table(s, r, tol):
-    """metrics_into over singular values s (..., k) with tolerances tol (broadcast to (...)): (..., 5)."""
-    s = np.asarray(s, dtype=float)
-    k = s.shape[-1]
-    if not 1 <= r <= k:
-        raise VelkinError(f"r: expected a generic rank in [1, {k}] for {k} singular values, got {r!r}")
-    if s.ndim == 1:  # one configuration: the kernel itself, no batch bookkeeping
-        out = np.empty(5)
-        metrics_into(np.ascontiguousarray(s), int(r), float(tol), out)
-        return out
-    S = np.ascontiguousarray(s.reshape(-1, k))
-    t = np.ascontiguousarray(np.broadcast_to(np.asarray(tol, dtype=float), s.shape[:-1]).reshape(-1))
-    out = np.empty((S.shape[0], 5))
-    metrics_rows(S, int(r), t, out)
-    return out.reshape(s.shape[:-1] + (5,))
-
-
-def numerical_rank(s, tol):
-    """Number of singular values above tol (tol per configuration)."""
-    return _metric_table(s, 1, tol)[..., 0].astype(np.intp)[()]
-
-
-def manipulability(s, r):
-    """Yoshikawa's w = sqrt(det(J J^T)) = s1 s2 ... s_r over the r generically non-zero singular values."""
-    return _metric_table(s, r, 0.0)[..., 1][()]
-
-
-def condition_number(s, r):
-    """kappa = s1 / s_r (inf at a singularity)."""
-    return _metric_table(s, r, 0.0)[..., 2][()]
-
-
-def inverse_condition(s, r):
-    """1 / kappa = s_r / s1 in [0, 1] (0 at a singularity or for a zero Jacobian)."""
-    return _metric_table(s, r, 0.0)[..., 3][()]
-
-
-def manipulability_gradient(J, dJ, r):
-    """dw/dq_i = w tr(J^+ dJ/dq_i) = sum_k (prod_{j != k} s_j) u_k^T (dJ/dq_i) v_k over the r generic singular values
-    (d log det(J J^T) = 2 tr(J^+ dJ); Yoshikawa 1985): J (m, n), dJ (n, m, n) with dJ[i] = dJ/dq_i. Finite at singularities."""
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    s = s[:r]
-    others = np.array([np.prod(np.delete(s, k)) for k in range(r)])
-    return np.einsum("k,mk,imn,kn->i", others, U[:, :r], dJ, Vt[:r])
-
-
-def symmetric_eigenvalues_3(A):
-    """Eigenvalues (descending) of symmetric 3x3 matrices (..., 3, 3), absolute accuracy ~ eps |A| (Jacobi rotations,
-    symmetric_eigenvalues_block)."""
-    A = np.asarray(A, dtype=float)
-    out = np.empty(A.shape[:-2] + (3,))
-    symmetric_eigenvalues_block(np.ascontiguousarray(A.reshape(-1, 3, 3)), out.reshape(-1, 3))
-    return out
-
-
-@dataclass(frozen=True, eq=False)
-class Metrics:
-    """Singular values (descending), numerical rank and the measures derived from them; arrays over a batch."""
-
-    singular_values: np.ndarray
-    rank: np.ndarray
-    manipulability: np.ndarray
-    condition_number: np.ndarray
-    inverse_condition: np.ndarray
-    sigma_min: np.ndarray
-
-
-def _metrics(s, table):
-    """Metrics from singular values s (..., k) and their metric table (..., 5) (metrics_into)."""
-    return Metrics(s, table[..., 0].astype(np.intp)[()], table[..., 1][()], table[..., 2][()], table[..., 3][()], table[..., 4][()])
-
-
-def metrics_from_singular_values(s, r, tol):
-    """Metrics of a Jacobian (block) with singular values s, generic rank r and rank tolerance tol."""
-    return _metrics(s, _metric_table(s, r, tol))
-
-
-@dataclass(frozen=True, eq=False)
-class Ellipsoid:
-    """Principal axes (3, 3), one unit vector per column, and semi-axis lengths (3,), in the Jacobian's axes."""
-
-    axes: np.ndarray
-    semi_axes: np.ndarray
-
-
-def manipulability_ellipsoid(Jb):
-    """{Jb qd : |qd| = 1} for a 3-row block: axes = left singular vectors, semi-axes = s_i (Lynch & Park sec. 5.4)."""
-    U, s, _ = np.linalg.svd(Jb)
-    return Ellipsoid(U, np.concatenate([s, np.zeros(3 - s.size)]))
-
-
-def _force_ellipsoid_of(E):
-    """The force ellipsoid of a block from its manipulability ellipsoid E: same axes, semi-axes 1 / s_i."""
-    with np.errstate(divide="ignore"):
-        return Ellipsoid(E.axes, 1.0 / E.semi_axes)
-
-
-def force_ellipsoid(Jb):
-    """{f : |Jb^T f| = 1}: the ellipsoid of (Jb Jb^T)^-1, same axes, semi-axes 1 / s_i (inf where s_i = 0)."""
-    return _force_ellipsoid_of(manipulability_ellipsoid(Jb))
-
-
-def task_rows(task):
-    """Row indices from a task selection: names from ROWS ('vx', ..., 'wz') or indices 0..5, no repeats."""
-    if isinstance(task, str):
-        task = task.replace(" ", "").split(",")
-    rows = []
-    for t in task:
-        i = ROWS.index(t) if t in ROWS else t
-        if isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)) or not 0 <= i < 6:
-            raise VelkinError(f"task: {t!r} is not one of {list(ROWS)}")
-        rows.append(int(i))
-    if not rows or len(set(rows)) != len(rows):
-        raise VelkinError(f"task: expected distinct rows from {list(ROWS)}, got {list(task)!r}")
-    return tuple(sorted(rows))
-
-
-def _sample_configurations(robot, k=_SAMPLES, seed=0):
-    """k fixed pseudo-random configurations inside the joint limits (+-pi rad, +-1 m where a limit is absent)."""
-    default = np.where(robot.is_revolute, np.pi, 1.0)
-    lo = np.where(np.isfinite(robot.lower), robot.lower, -default)
-    hi = np.where(np.isfinite(robot.upper), robot.upper, default)
-    return np.random.default_rng(seed).uniform(lo, hi, (k, robot.n))
-
-
-def _max_rank(J):
-    s = np.linalg.svd(J, compute_uv=False)
-    return int(numerical_rank(s, 1e-9 * np.maximum(s[..., 0], 1e-300)).max())
-
-
-def _span_rows(blocks, offset):
-    """Coordinate axes (row indices) inside the span of all columns of the 3-row blocks, and the span's dimension."""
-    M = np.concatenate(list(blocks), axis=-1)
-    U, s, _ = np.linalg.svd(M)
-    basis = U[:, : int(np.count_nonzero(s > 1e-9 * max(s[0], 1e-300)))]
-    inside = [offset + i for i in range(3) if np.linalg.norm(basis[i]) > 1.0 - 1e-9]
-    return inside, basis.shape[1]
-
-
-def axis_lines(J, p):
-    """Joint axes as lines (axis_lines_into) from base-frame Jacobians (K, 6, n) at tool points p (K, 3): unit
-    directions z and the points o on them nearest p, each (K, n, 3)."""
-    z, o = np.empty((len(J), J.shape[-1], 3)), np.empty((len(J), J.shape[-1], 3))
-    for k in range(len(J)):
-        axis_lines_into(J[k], p[k], z[k], o[k])
-    return z, o
-
-
-def closest_point(o1, d1, o2, d2):
-    """closest_point_into for lines given as (K, 3) stacks: (K, 3)."""
-    out = np.empty(np.shape(o1))
-    for k in range(len(out)):
-        closest_point_into(o1[k], d1[k], o2[k], d2[k], out[k])
-    return out
-
-
-def _norms(x):
-    return np.sqrt(np.sum(x * x, axis=-1))
-
-
-@dataclass(frozen=True)
-class ArmStructure:
-    """What the model allows (computed once from the Jacobian at a few fixed sample configurations).
-
-    task: rows of the task Jacobian; rank, rank_linear, rank_angular: generic ranks of it, of J_v
-    and of J_w; arm, wrist: joint indices (0-based; both empty when no class applies); elbow: the
-    parallel elbow pair or None; shoulder: whether the shoulder class applies; spherical_wrist:
-    the last three axes meet in one point; reach: a length scale (m) of the tool's offsets d_i = p - o_i
-    from the revolute axes (o_i the axis point nearest the tool p): the largest, over the samples and
-    the three coordinates c, of sqrt(sum_i d_ic^2).
-    """
-
-    task: tuple
-    rank: int
-    rank_linear: int
-    rank_angular: int
-    arm: tuple
-    wrist: tuple
-    elbow: tuple | None
-    shoulder: bool
-    spherical_wrist: bool
-    reach: float
-
-    @property
-    def classes(self):
-        """The class names this arm can report."""
-        return tuple(c for c, ok in zip(CLASSES, (len(self.wrist) >= 2, self.elbow is not None, self.shoulder)) if ok)
-
-
-def natural_task(J):
-    """Rows of the default task from sample Jacobians (K, 6, n): all six unless the arm moves in fixed coordinate
-    subspaces whose dimensions add up to its rank (planar: vx, vy [, wz]; SCARA: vx, vy, vz, wz)."""
-    n = J.shape[-1]
-    r, r_v = _max_rank(J), _max_rank(J[:, :3])
-    lin, d_v = _span_rows(J[:, :3], 0)
-    ang, d_w = _span_rows(J[:, 3:], 3)
-    if n >= 6 or len(lin) != d_v:
-        return tuple(range(6))
-    if r_v == r:
-        return tuple(lin)
-    if len(ang) == d_w and d_v + d_w == r:
-        return tuple(lin + ang)
-    return tuple(range(6))
-
-
-def arm_structure(robot, task=None):
-    """ArmStructure of a robot; ``task`` (names or row indices) overrides the natural task."""
-    J, T = jacobian(robot, _sample_configurations(robot), with_pose=True)
-    p = np.ascontiguousarray(T[:, :3, 3])
-    rows = natural_task(J) if task is None else task_rows(task)
-    rev = robot.is_revolute
-    revolute = np.flatnonzero(rev)
-    z, o = axis_lines(J, p)  # (K, n, 3) over the samples
-    offsets = p[:, None] - o[:, revolute]  # (K, revolute joints, 3)
-    reach = max(float(np.sqrt(np.sum(offsets * offsets, axis=1)).max()) if revolute.size else 1.0, 1e-9)
-    r_v, n = _max_rank(J[:, :3]), robot.n
-    arm, wrist, elbow, shoulder, spherical = (), (), None, False, False
-    wrist_pairs = [(k, k + 1) for k in range(r_v, n - 1)]
-    if (
-        n <= 6
-        and 0 < r_v <= n <= r_v + 3
-        and _max_rank(J[:, :3, :r_v]) == r_v
-        and rev[r_v:].all()
-        and all(_norms(np.cross(z[:, a], z[:, b])).min() > 1e-6 for a, b in wrist_pairs)
-    ):
-        arm, wrist = tuple(range(r_v)), tuple(range(r_v, n))
-        for i in range(r_v - 1):
-            parallel = _norms(np.cross(z[:, i], z[:, i + 1])).max() < _PARALLEL
-            apart = _norms(np.cross(o[:, i + 1] - o[:, i], z[:, i])).min() > 1e-6 * reach  # distance between the axes
-            if rev[i] and rev[i + 1] and parallel and apart:
-                elbow = (i, i + 1)
-        shoulder = bool(r_v == 3 and rev[0] and rev[1] and _norms(np.cross(z[:, 0], z[:, 1])).min() > 1e-6)
-        if len(wrist) == 3:
-            a, b = wrist[:2]
-            centre = closest_point(o[:, a], z[:, a], o[:, b], z[:, b])
-            spherical = bool(max(_norms(np.cross(centre - o[:, k], z[:, k])).max() for k in wrist) < 1e-9 * reach)
-    task_J = J[:, rows]
-    return ArmStructure(rows, _max_rank(task_J), r_v, _max_rank(J[:, 3:]), arm, wrist, elbow, shoulder, spherical, reach)
 
 
 @dataclass(frozen=True, eq=False)
@@ -769,7 +309,7 @@ class SingularityAnalyzer:
         sv, sw = Ev.semi_axes[: min(3, self.robot.n)].copy(), Ew.semi_axes[: min(3, self.robot.n)].copy()
         linear = metrics_from_singular_values(sv, st.rank_linear, rank_tolerance(sv, Jv.shape))
         angular = metrics_from_singular_values(sw, st.rank_angular, rank_tolerance(sw, Jw.shape))
-        ellipsoids = {"linear": Ev, "angular": Ew, "force": _force_ellipsoid_of(Ev), "moment": _force_ellipsoid_of(Ew)}
+        ellipsoids = {"linear": Ev, "angular": Ew, "force": force_ellipsoid_of(Ev), "moment": force_ellipsoid_of(Ew)}
         small = s <= self.sigma_threshold
         lost = np.zeros((6, int(np.count_nonzero(small[: st.rank]))))
         lost[self._rows] = U[:, : st.rank][:, small[: st.rank]]
@@ -825,9 +365,9 @@ class SingularityAnalyzer:
             run(slice(0, N))
         batch = BatchAnalysis(
             tuple(ROWS[i] for i in st.task),
-            _metrics(S, M[:, 0]),
-            _metrics(Sv, M[:, 1]),
-            _metrics(Sw, M[:, 2]),
+            metrics_from_table(S, M[:, 0]),
+            metrics_from_table(Sv, M[:, 1]),
+            metrics_from_table(Sw, M[:, 2]),
             singular,
             self._by_class(measures),
             self._by_class(classes),
@@ -863,7 +403,7 @@ class SingularityAnalyzer:
         return None
 
     def kind(self, q):
-        """'boundary' or 'interior' (module docstring) from the second-order term u^T Jdot(q*, v) v on the null space
+        """'boundary' or 'interior' (singularity_classes' docstring) from the second-order term u^T Jdot(q*, v) v on the null space
         at the nearest singular configuration q*; None if none is found nearby."""
         robot, st = self.robot, self.structure
         qs = self.nearest_singular(q)

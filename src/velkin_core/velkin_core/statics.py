@@ -14,10 +14,10 @@ import numpy as np
 from .checks import finite_vector
 from .errors import VelkinError
 from .kinematics import FRAMES, fk, frame_code, frames_buffer, jacobian, reference_target
-from .rigid_body import joint_torques_batch, joint_torques_into
+from .manipulability import force_ellipsoid, manipulability, rank_tolerance
 from .resolver import DAMPING_EPSILON, DAMPING_LAMBDA_MAX, adaptive_damping, damped_gains
+from .rigid_body import joint_torques_batch, joint_torques_into
 from .se3 import inv_transform, rotate_twist, se3_exp, wrench_transform
-from .singularity import force_ellipsoid, manipulability, rank_tolerance
 
 
 def check_wrench(F, field_name="wrench"):
@@ -74,7 +74,7 @@ def tip_wrench(robot, q, tau, frame="base", damping="auto", epsilon=DAMPING_EPSI
 
 def force_manipulability(robot, q):
     """(force, moment, measure) at q: the force ellipsoid {f : |J_v^T f| = 1} and the moment ellipsoid of J_w
-    (``singularity.force_ellipsoid``: axes of J J^T, semi-axes 1 / s_i; tool origin, base axes; Lynch & Park
+    (``manipulability.force_ellipsoid``: axes of J J^T, semi-axes 1 / s_i; tool origin, base axes; Lynch & Park
     sec. 5.4), and the measure 1 / w with w = sqrt(det(J J^T)) over the min(6, n) singular values of J
     (inf at a singularity): the larger, the larger the tip wrench per unit of joint torque.
     """

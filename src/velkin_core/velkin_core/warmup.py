@@ -55,8 +55,9 @@ def _warm_dynamics(robot, q, Q):
 
 def _warm_singularity(robot, q, Q):
     """Singularity metrics (one configuration and batches) and the recording analysis."""
+    from .linalg import symmetric_eigenvalues_3
     from .recording import RecordingAnalyzer
-    from .singularity import SingularityAnalyzer, symmetric_eigenvalues_3
+    from .singularity import SingularityAnalyzer
 
     SingularityAnalyzer(robot).analyze(q + 0.1)
     symmetric_eigenvalues_3(np.eye(3))
