@@ -1,7 +1,7 @@
 """velkin_core: velocity kinematics of serial robot arms (numpy and numba-compiled kernels, no ROS).
 
 The names below are the everyday entry points; every module (kinematics, singularity, manipulability,
-singularity_classes, linalg, resolver, statics, dynamics, trajectory, cartesian_path,
+singularity_classes, linalg, resolver, resolver_kernels, statics, dynamics, trajectory, cartesian_path,
 poe, propagation, analytic, jdot, recording, se3) holds more, one small function per formula.
 """
 

@@ -15,7 +15,8 @@ from .checks import finite_vector
 from .errors import VelkinError
 from .kinematics import FRAMES, fk, frame_code, frames_buffer, jacobian, reference_target
 from .manipulability import force_ellipsoid, manipulability, rank_tolerance
-from .resolver import DAMPING_EPSILON, DAMPING_LAMBDA_MAX, adaptive_damping, damped_gains
+from .resolver import DAMPING_EPSILON, DAMPING_LAMBDA_MAX, damped_gains
+from .resolver_kernels import adaptive_damping
 from .rigid_body import joint_torques_batch, joint_torques_into
 from .se3 import inv_transform, rotate_twist, se3_exp, wrench_transform
 

@@ -68,7 +68,8 @@ def _warm_singularity(robot, q, Q):
 
 def _warm_resolver(robot, q, Q):
     """The resolver's fused step (compiled when a Resolver is made), its acceleration solve and public helpers."""
-    from .resolver import Resolver, joint_limit_gradient, max_task_scale, task_scaling_factor
+    from .resolver import Resolver, joint_limit_gradient, max_task_scale
+    from .resolver_kernels import task_scaling_factor
 
     resolver = Resolver(robot)
     resolver.step(q, np.zeros(6), 0.01), resolver.acceleration(q, q, np.zeros(6))
