@@ -55,8 +55,9 @@ def _warm_dynamics(robot, q, Q):
 
 def _warm_singularity(robot, q, Q):
     """Singularity metrics (one configuration and batches) and the recording analysis."""
+    from .linalg import symmetric_eigenvalues_3
     from .recording import RecordingAnalyzer
-    from .singularity import SingularityAnalyzer, symmetric_eigenvalues_3
+    from .singularity import SingularityAnalyzer
 
     SingularityAnalyzer(robot).analyze(q + 0.1)
     symmetric_eigenvalues_3(np.eye(3))
@@ -67,7 +68,8 @@ def _warm_singularity(robot, q, Q):
 
 def _warm_resolver(robot, q, Q):
     """The resolver's fused step (compiled when a Resolver is made), its acceleration solve and public helpers."""
-    from .resolver import Resolver, joint_limit_gradient, max_task_scale, task_scaling_factor
+    from .resolver import Resolver, joint_limit_gradient, max_task_scale
+    from .resolver_kernels import task_scaling_factor
 
     resolver = Resolver(robot)
     resolver.step(q, np.zeros(6), 0.01), resolver.acceleration(q, q, np.zeros(6))
