@@ -35,7 +35,7 @@ from bench_analyze import write_bag
 
 from velkin_core import load_robot
 from velkin_nodes.commands.analyze import BagOptions, analyse_bag
-from velkin_nodes.fleet import analyse_fleet, fleet_client
+from velkin_nodes.analysis.fleet import analyse_fleet, fleet_client
 
 REPEATS = 3
 

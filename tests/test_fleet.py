@@ -25,7 +25,7 @@ import velkin_core
 from velkin_core import load_robot
 from velkin_msgs_adapters.bag_writer import BagWriter
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state
-from velkin_nodes.bag_paths import expand_bag_arguments
+from velkin_nodes.analysis.bag_paths import expand_bag_arguments
 from velkin_nodes.cli import main
 
 TS = get_typestore(Stores.ROS2_JAZZY)
@@ -280,7 +280,7 @@ def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, mo
 
 def test_worker_killed_mid_job_is_retried_and_the_result_complete(fleet, singles):
     from velkin_nodes.commands.analyze import BagOptions
-    from velkin_nodes.fleet import analyse_fleet, fleet_client
+    from velkin_nodes.analysis.fleet import analyse_fleet, fleet_client
 
     paths = expand_bag_arguments([fleet["root"]])
     killed = {}
@@ -358,7 +358,7 @@ def test_scheduler_and_workers_started_from_the_command_line(fleet, singles, tmp
 
 def test_local_cluster_workers_run_without_malloc_trim():
     """Dask's nanny sets MALLOC_TRIM_THRESHOLD_ for its workers, which slows the analysis 1.7x (fleet docstring)."""
-    from velkin_nodes.fleet import fleet_client
+    from velkin_nodes.analysis.fleet import fleet_client
 
     with fleet_client(1) as client:
         assert list(client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == [None]
@@ -366,7 +366,7 @@ def test_local_cluster_workers_run_without_malloc_trim():
 
 
 def test_unreachable_scheduler_and_bad_workers_are_input_errors(capsys, fleet, monkeypatch):
-    monkeypatch.setattr("velkin_nodes.fleet.CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr("velkin_nodes.analysis.fleet.CONNECT_TIMEOUT", 1.0)
     code, _, err = analyse(capsys, fleet["good"][0], fleet["good"][1], "--workers", "0")
     assert code == 2 and "--workers" in err
     code, _, err = analyse(capsys, fleet["good"][0], fleet["good"][1], "--scheduler", f"tcp://127.0.0.1:{free_port()}")

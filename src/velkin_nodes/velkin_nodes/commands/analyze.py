@@ -7,8 +7,8 @@ are all zero, as some drivers leave them).
 
 The robot is --robot, else the URDF recorded on the bag's /robot_description topic (std_msgs/String,
 as robot_state_publisher publishes it), with --base/--tip applied. One bag is analysed in this
-process; several (velkin_nodes.bag_paths expands directories and globs) run as one fleet job on Dask
-(velkin_nodes.fleet, imported only then).
+process; several (velkin_nodes.analysis.bag_paths expands directories and globs) run as one fleet job on Dask
+(velkin_nodes.analysis.fleet, imported only then).
 """
 
 import queue
@@ -31,7 +31,7 @@ from velkin_msgs_adapters.bag_reader import BagReader, iter_joint_state_chunks, 
 from velkin_msgs_adapters.geometry import wrench_stamped_to_array
 from velkin_msgs_adapters.time import NS_PER_S, time_to_ns
 
-from ..bag_paths import expand_bag_arguments
+from ..analysis.bag_paths import expand_bag_arguments
 from .common import add_robot_options, print_json, robot_from_args
 
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
@@ -400,7 +400,7 @@ def run(args):
     robot = robot_from_args(args) if args.robot else None
     options = BagOptions.from_args(args)
     if len(paths) > 1:
-        from velkin_nodes.fleet import run_fleet
+        from ..analysis.fleet import run_fleet
 
         return run_fleet(paths, robot, options, args)
     if args.workers is not None or args.scheduler:
@@ -408,7 +408,7 @@ def run(args):
     summary, info, robot = analyse_bag(paths[0], robot, options, progress=not args.quiet)
     d = summary.to_dict()
     if args.out:
-        from velkin_nodes.report import write_report
+        from ..analysis.report import write_report
 
         info["report_files"] = write_report(args.out, summary, robot, info)
     if args.json:

@@ -11,7 +11,7 @@ import os
 
 import numpy as np
 
-from .commands.common import json_text
+from ..commands.common import json_text
 from .fleet import SIGMA_BINS, WORST_EVENTS
 
 ENTRY_KEYS = (

@@ -32,8 +32,8 @@ from distributed import Client, LocalCluster, as_completed
 
 from velkin_core.errors import VelkinError
 
-from .commands.analyze import analyse_bag
-from .commands.common import print_json
+from ..commands.analyze import analyse_bag
+from ..commands.common import print_json
 from .report import write_report
 
 SIGMA_BINS = np.logspace(-6, 1, 71)  # σmin histogram edges: 10 bins per decade, 1e-6 .. 10 (outside: end bins)
