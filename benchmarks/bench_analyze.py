@@ -42,7 +42,7 @@ from velkin_core import jacobian, load_robot
 from velkin_core.recording import RecordingAnalyzer
 from velkin_core.singularity import SingularityAnalyzer
 from velkin_msgs_adapters.bag_writer import BagWriter
-from velkin_nodes.commands.analyze import BagOptions, analyse_bag
+from velkin_nodes.analysis.bag import BagOptions, analyse_bag
 
 RATE = 500.0
 T0_NS = 1_700_000_000_000_000_000

@@ -6,7 +6,7 @@ Bags are UR5e JointState recordings written by velkin's BagWriter (bench_analyze
 velocities and efforts, the wrist passing q5 = 0 every 20 s). Two measurements, each the median of 3 runs:
 
 - throughput: 8 bags x 300,000 messages (--quick: 8 x 30,000). Baseline: the single-process analysis, every bag
-  in turn in this process (commands.analyze.analyse_bag, what `velkin analyze BAG` runs). Fleet:
+  in turn in this process (analysis.bag.analyse_bag, what `velkin analyze BAG` runs). Fleet:
   fleet.analyse_fleet on a LocalCluster of --workers (2) worker processes, started and warmed up beforehand
   (its start-up is printed on its own). Target: fleet >= 1.7x the baseline's messages/s on this 2-core machine.
 - overhead: 200 bags x 1,000 messages (--quick: 40). The same two, the fleet on a LocalCluster of ONE worker, so
@@ -34,7 +34,7 @@ import time
 from bench_analyze import write_bag
 
 from velkin_core import load_robot
-from velkin_nodes.commands.analyze import BagOptions, analyse_bag
+from velkin_nodes.analysis.bag import BagOptions, analyse_bag
 from velkin_nodes.analysis.fleet import analyse_fleet, fleet_client
 
 REPEATS = 3
@@ -71,7 +71,7 @@ def single_process(paths, robot):
 _CHILD = """
 import sys, time
 from velkin_core import load_robot
-from velkin_nodes.commands.analyze import BagOptions, analyse_bag
+from velkin_nodes.analysis.bag import BagOptions, analyse_bag
 robot = load_robot("ur5e")
 print("ready", flush=True)
 sys.stdin.readline()

@@ -14,7 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 from velkin_core import jacobian, load_robot
 from velkin_core.statics import joint_torques
 from velkin_nodes.cli import main
-from velkin_nodes.commands.analyze import prefetched
+from velkin_nodes.analysis.bag import prefetched
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 JOINT_STATE = "sensor_msgs/msg/JointState"

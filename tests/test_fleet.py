@@ -279,7 +279,7 @@ def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, mo
 
 
 def test_worker_killed_mid_job_is_retried_and_the_result_complete(fleet, singles):
-    from velkin_nodes.commands.analyze import BagOptions
+    from velkin_nodes.analysis.bag import BagOptions
     from velkin_nodes.analysis.fleet import analyse_fleet, fleet_client
 
     paths = expand_bag_arguments([fleet["root"]])

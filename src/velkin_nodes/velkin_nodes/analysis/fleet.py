@@ -1,6 +1,6 @@
 """Fleet analysis: `velkin analyze` over many bags as one Dask job, on this machine or on a cluster.
 
-One task per bag (``analyse_for_fleet``) runs the single-bag analysis (commands.analyze.analyse_bag,
+One task per bag (``analyse_for_fleet``) runs the single-bag analysis (bag.analyse_bag,
 streaming the bag chunk by chunk with bounded memory) on a worker and sends back a small summary: the
 row of the fleet table, the bag's 20 lowest-σmin near-singular events, a histogram of σmin over its samples
 in the fixed bins ``SIGMA_BINS`` and, with --out, the bytes of its report files (written by the client as they
@@ -32,8 +32,8 @@ from distributed import Client, LocalCluster, as_completed
 
 from velkin_core.errors import VelkinError
 
-from ..commands.analyze import analyse_bag
 from ..commands.common import print_json
+from .bag import analyse_bag
 from .report import write_report
 
 SIGMA_BINS = np.logspace(-6, 1, 71)  # σmin histogram edges: 10 bins per decade, 1e-6 .. 10 (outside: end bins)
