@@ -3,7 +3,7 @@
 One task per bag (``analyse_for_fleet``) runs the single-bag analysis (bag.analyse_bag,
 streaming the bag chunk by chunk with bounded memory) on a worker and sends back a small summary: the
 row of the fleet table, the bag's 20 lowest-σmin near-singular events, a histogram of σmin over its samples
-in the fixed bins ``SIGMA_BINS`` and, with --out, the bytes of its report files (written by the client as they
+in the fixed bins ``fleet_rows.SIGMA_BINS`` and, with --out, the bytes of its report files (written by the client as they
 arrive, so the workers need no shared file system for them). Samples never leave the worker. A bag that cannot be analysed comes back as {"path", "error"}; a worker that dies has its tasks
 rerun on the others by the Dask scheduler (up to ``distributed.scheduler.allowed-failures`` deaths per task).
 
@@ -27,70 +27,24 @@ import uuid
 from contextlib import contextmanager
 
 import dask.config
-import numpy as np
 from distributed import Client, LocalCluster, as_completed
 
 from velkin_core.errors import VelkinError
 
 from ..commands.common import print_json
+from . import fleet_report
 from .bag import analyse_bag
+from .fleet_rows import SigmaHistogram, bag_row
 from .report import write_report
 
-SIGMA_BINS = np.logspace(-6, 1, 71)  # σmin histogram edges: 10 bins per decade, 1e-6 .. 10 (outside: end bins)
-WORST_EVENTS = 20  # lowest-σmin near-singular events kept per bag and across the fleet
 CONNECT_TIMEOUT = 10.0  # s to reach a --scheduler
 UNTRIMMED = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}  # see the module docstring
-
-
-class SigmaHistogram:
-    """Counts of σmin over every sample of a bag in the bins SIGMA_BINS.
-
-    ``add_metrics`` is RecordingAnalyzer's ``on_metrics`` hook: the metrics of each finalised sample, computed once
-    for the analysis, cost one numpy.histogram per chunk and no second evaluation."""
-
-    def __init__(self):
-        self.counts = np.zeros(len(SIGMA_BINS) - 1, dtype=np.int64)
-
-    def add_metrics(self, metrics):
-        s = np.asarray(metrics.sigma_min, dtype=float)
-        s = np.clip(s[np.isfinite(s)], SIGMA_BINS[0], SIGMA_BINS[-1])
-        self.counts += np.histogram(s, SIGMA_BINS)[0]
 
 
 def one_line(error):
     """An exception as one line: VelkinError messages as they are, others prefixed with their type."""
     text = str(error) if isinstance(error, VelkinError) else f"{type(error).__name__}: {error}"
     return " ".join(text.split())
-
-
-def bag_row(path, summary, info, histogram):
-    """The fleet's summary of one analysed bag (JSON-ready; the same values as single-bag `velkin analyze --json`)."""
-    d = summary.to_dict()
-    events = sorted(d["near_singular_events"], key=lambda e: e["sigma_min"])[:WORST_EVENTS]
-    notes = list(info["notes"]) + [f"recovered: {r}" for r in info["recovered"]]
-    if info["skipped_messages"]:
-        notes.append(f"{info['skipped_messages']} messages skipped")
-    row = {"path": path, "robot": d["robot"], "robot_source": info["robot_source"], "joint_topic": info["joint_topic"]}
-    for key in (
-        "samples",
-        "duration",
-        "manipulability_min",
-        "t_manipulability_min",
-        "sigma_min_min",
-        "t_sigma_min_min",
-        "condition_number_max",
-        "t_condition_number_max",
-        "sigma_threshold",
-        "near_singular_interval_count",
-        "near_singular_intervals",
-        "joint_velocity_max",
-    ):
-        row[key] = d[key]
-    row["near_singular_time"] = float(sum(b - a for a, b in d["near_singular_intervals"]))
-    row["notes"] = notes
-    row["worst_events"] = events
-    row["sigma_min_histogram"] = histogram.counts.tolist()
-    return row
 
 
 def analyse_for_fleet(path, robot, options, with_report):
@@ -182,8 +136,6 @@ def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None)
     ``robot``: one Robot for every bag, or None for each bag's recorded description. ``report_dir``: each bag's
     report is written there as soon as its row arrives (fleet_report.write_bag_report), so the client never holds
     more than one bag's report files."""
-    from .fleet_report import write_bag_report
-
     sizes = [bag_bytes(p) for p in paths]
     job = uuid.uuid4().hex[:8]
     futures = [
@@ -202,7 +154,7 @@ def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None)
         futures[k] = None
         rows[k]["bytes"] = sizes[k]
         if report_dir is not None and "report_files" in rows[k]:
-            write_bag_report(report_dir, k, rows[k])
+            fleet_report.write_bag_report(report_dir, k, rows[k])
         if progress is not None:
             progress.advance(sizes[k], "error" in rows[k])
     return rows
@@ -211,8 +163,6 @@ def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None)
 def run_fleet(paths, robot, options, args):
     """`velkin analyze` with several bags: the job on Dask, then the table, --json or --out. Exit status 1 when a bag
     failed."""
-    from . import fleet_report
-
     progress = FleetProgress(len(paths), sum(bag_bytes(p) for p in paths), not args.quiet)
     try:
         with fleet_client(args.workers, args.scheduler) as client:

@@ -2,7 +2,7 @@
 
 - ``sigma_min_per_bag.png``: each bag's smallest σmin, worst first, the near-singular threshold dashed;
 - ``sigma_min_distribution.png``: the histogram of σmin over every sample of the fleet, in the fixed
-  bins the workers count in (fleet.SIGMA_BINS, logarithmic);
+  bins the workers count in (fleet_rows.SIGMA_BINS, logarithmic);
 - ``near_singular_time.png``: time spent near-singular per bag (the summed near-singular intervals).
 """
 

@@ -12,7 +12,7 @@ import os
 import numpy as np
 
 from ..commands.common import json_text
-from .fleet import SIGMA_BINS, WORST_EVENTS
+from .fleet_rows import SIGMA_BINS, WORST_EVENTS
 
 ENTRY_KEYS = (
     "path",
