@@ -8,11 +8,13 @@ near-singular threshold is defined on); bags that could not be analysed follow, 
 
 import math
 import os
+from functools import partial
 
 import numpy as np
 
 from ..commands.common import json_text
 from .fleet_rows import SIGMA_BINS, WORST_EVENTS
+from .formatting import markdown_table, number
 
 ENTRY_KEYS = (
     "path",
@@ -34,6 +36,7 @@ ENTRY_KEYS = (
     "bytes",
     "report",
 )
+_number = partial(number, missing="-")  # the fleet table and fleet.md show a missing value as "-"
 
 
 def _sigma_key(entry):
@@ -75,10 +78,6 @@ def fleet_result(rows, sigma_threshold):
     }
 
 
-def _g(x, spec=".4g"):
-    return "-" if x is None or not math.isfinite(x) else format(x, spec)
-
-
 def _totals_line(result):
     t = result["totals"]
     failed = f" ({t['failed']} failed)" if t["failed"] else ""
@@ -96,13 +95,13 @@ def _cells(e):
         e["path"],
         e["robot"],
         str(e["samples"]),
-        _g(e["duration"], ".3f"),
-        _g(e["sigma_min_min"]),
-        _g(e["t_sigma_min_min"], ".3f"),
-        _g(e["manipulability_min"]),
-        _g(e["condition_number_max"]),
+        _number(e["duration"], ".3f"),
+        _number(e["sigma_min_min"]),
+        _number(e["t_sigma_min_min"], ".3f"),
+        _number(e["manipulability_min"]),
+        _number(e["condition_number_max"]),
         str(e["near_singular_interval_count"]),
-        _g(e["near_singular_time"], ".3f"),
+        _number(e["near_singular_time"], ".3f"),
     ]
 
 
@@ -120,12 +119,6 @@ def fleet_table(result):
         lines.append("failed:")
         lines += [f"  {e['path']}: {e['error']}" for e in failed]
     return "\n".join(lines)
-
-
-def _md_table(header, rows):
-    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + [
-        "| " + " | ".join(str(c) for c in row) + " |" for row in rows
-    ]
 
 
 def fleet_markdown(result):
@@ -146,7 +139,7 @@ def fleet_markdown(result):
         cells[0] = f"[`{e['path']}`]({e['report']})" if e.get("report") else f"`{e['path']}`"
         rows.append(cells)
     if rows:
-        out += _md_table(["bag", "robot", "samples", "duration (s)", "σmin min", "at t (s)", "manipulability min",
+        out += markdown_table(["bag", "robot", "samples", "duration (s)", "σmin min", "at t (s)", "manipulability min",
                           "condition number max", "near-singular intervals", "time near-singular (s)"], rows) + [""]
     failed = [e for e in entries if "error" in e]
     if failed:
@@ -155,11 +148,11 @@ def fleet_markdown(result):
     out += [f"## The {WORST_EVENTS} worst near-singular events of the fleet", ""]
     events = result["worst_events"]
     if events:
-        out += _md_table(
+        out += markdown_table(
             ["bag", "t (s)", "class", "σmin", "interval (s)"],
             [
-                [f"`{e['bag']}`", _g(e["t_sigma_min"], ".3f"), e["class"] or "–", _g(e["sigma_min"]),
-                 f"{_g(e['t_start'], '.3f')} – {_g(e['t_end'], '.3f')}"]
+                [f"`{e['bag']}`", _number(e["t_sigma_min"], ".3f"), e["class"] or "–", _number(e["sigma_min"]),
+                 f"{_number(e['t_start'], '.3f')} – {_number(e['t_end'], '.3f')}"]
                 for e in events
             ],
         ) + [""]

@@ -1,120 +1,12 @@
-"""The written report of `velkin analyze --out DIR`: report.md and three PNG plots.
+"""The written report of `velkin analyze BAG --out DIR`: report.md (``markdown``) and the three PNG plots of
+plots.py, written together by ``write_report`` (also on the fleet's workers, for each bag of a fleet job)."""
 
-- ``singularity.png``: manipulability and σmin over time, near-singular intervals and timestamp gaps shaded;
-- ``joints.png``: each joint's position and velocity against its limits, limit approaches shaded;
-- ``tool_path.png``: the tool origin seen from above (x-y) and from the side (x-z), near-singular samples marked.
-
-Plots draw the decimated series of the analysis (velkin_core.recording_streams.Series): each bucket's
-min-max band and its first sample, so a dip or a peak of any length stays visible. Matplotlib is
-used through Figure objects with its Agg renderer: no display is needed.
-"""
-
-import math
 import os
 
-import numpy as np
-from matplotlib.figure import Figure
+from .formatting import markdown_table, number
+from .plots import PLOTS, plot_joints, plot_singularity, plot_tool_path
 
-PLOTS = ("singularity.png", "joints.png", "tool_path.png")
 _ROWS = 50  # table rows per event kind in report.md
-_EVENT = "#d62728"
-_GAP = "#7f7f7f"
-
-
-def _band(ax, series, column, color, label):
-    first, low, high = series.column(column)
-    t = series.t_first
-    ax.fill_between(t, low, high, color=color, alpha=0.3, linewidth=0, step="post")
-    ax.plot(t, first, color=color, linewidth=1.0, label=label)
-
-
-def _shade(ax, spans, color, label):
-    for k, (a, b) in enumerate(spans):
-        ax.axvspan(a, b if b > a else a + 1e-9, color=color, alpha=0.15, label=label if k == 0 else None)
-
-
-def plot_singularity(path, summary):
-    d, s = summary.values, summary.series
-    fig = Figure(figsize=(9, 5.5), layout="constrained")
-    ax_w, ax_s = fig.subplots(2, 1, sharex=True)
-    _band(ax_w, s, "manipulability", "#1f77b4", "manipulability √det(J Jᵀ)")
-    _band(ax_s, s, "sigma_min", "#2ca02c", "σmin")
-    ax_s.axhline(
-        d["sigma_threshold"], color=_EVENT, linestyle="--", linewidth=1, label=f"threshold {d['sigma_threshold']:g}"
-    )
-    for ax in (ax_w, ax_s):
-        _shade(ax, [(r.t_start, r.t_end) for r in summary.near_singular], _EVENT, "near-singular")
-        _shade(ax, summary.gaps.intervals, _GAP, "timestamp gap")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    ax_w.set_ylabel("manipulability")
-    ax_s.set_ylabel("σmin")
-    ax_s.set_xlabel("t (s)")
-    fig.suptitle(f"{d['robot']}: conditioning over time")
-    fig.savefig(path, dpi=110)
-
-
-def plot_joints(path, summary, robot):
-    s = summary.series
-    n = robot.n
-    fig = Figure(figsize=(11, 1.9 * n + 0.8), layout="constrained")
-    axes = np.atleast_2d(fig.subplots(n, 2, sharex=True))
-    for j, name in enumerate(robot.joint_names):
-        ax_q, ax_v = axes[j]
-        _band(ax_q, s, f"q/{name}", "#1f77b4", name)
-        _band(ax_v, s, f"qdot/{name}", "#ff7f0e", name)
-        for ax, limits in (
-            (ax_q, (robot.lower[j], robot.upper[j])),
-            (ax_v, (-robot.velocity_limits[j], robot.velocity_limits[j])),
-        ):
-            for x in limits:
-                if math.isfinite(x):
-                    ax.axhline(x, color=_EVENT, linestyle="--", linewidth=1)
-            ax.grid(alpha=0.3)
-        spans = {"position": [], "velocity": []}
-        for e in summary.joint_events:
-            if e.joint == name and e.kind in ("position_lower", "position_upper", "velocity"):
-                spans["velocity" if e.kind == "velocity" else "position"].append((e.t_start, e.t_end))
-        _shade(ax_q, spans["position"], _EVENT, "limit approach")
-        _shade(ax_v, spans["velocity"], _EVENT, "limit approach")
-        unit = "rad" if robot.is_revolute[j] else "m"
-        ax_q.set_ylabel(f"{name}\n({unit})", fontsize=8)
-        ax_v.set_ylabel(f"({unit}/s)", fontsize=8)
-    axes[0, 0].set_title("position, limits dashed")
-    axes[0, 1].set_title("velocity, limits dashed")
-    axes[-1, 0].set_xlabel("t (s)")
-    axes[-1, 1].set_xlabel("t (s)")
-    fig.savefig(path, dpi=100)
-
-
-def plot_tool_path(path, summary):
-    d, s = summary.values, summary.series
-    x, y, z = (s.column(c)[0] for c in "xyz")
-    near = s.column("sigma_min")[1] < d["sigma_threshold"]
-    fig = Figure(figsize=(10, 4.8), layout="constrained")
-    for ax, (u, v, lu, lv) in zip(fig.subplots(1, 2), ((x, y, "x (m)", "y (m)"), (x, z, "x (m)", "z (m)"))):
-        points = ax.scatter(u, v, c=s.t_first, s=4, cmap="viridis")
-        ax.plot(u, v, color="#999999", linewidth=0.5)
-        ax.scatter(u[near], v[near], s=14, facecolors="none", edgecolors=_EVENT, label="near-singular")
-        ax.scatter(u[:1], v[:1], marker="o", s=40, color="black", label="start")
-        ax.scatter(u[-1:], v[-1:], marker="s", s=40, color="black", label="end")
-        ax.set_xlabel(lu)
-        ax.set_ylabel(lv)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    fig.colorbar(points, ax=fig.axes, label="t (s)", shrink=0.8)
-    fig.suptitle(f"{d['robot']}: tool origin in the base frame (top and side views)")
-    fig.savefig(path, dpi=110)
-
-
-def _g(x, spec=".4g"):
-    return "–" if x is None or not math.isfinite(x) else format(x, spec)
-
-
-def _table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return lines + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
 
 
 def _more(shown, total):
@@ -136,12 +28,12 @@ def markdown(summary, robot, info):
         "## Singularities",
         "",
     ]
-    out += _table(
+    out += markdown_table(
         ["measure", "value", "at t (s)"],
         [
-            ["manipulability min", _g(d["manipulability_min"]), _g(d["t_manipulability_min"], ".3f")],
-            ["σmin min", _g(d["sigma_min_min"]), _g(d["t_sigma_min_min"], ".3f")],
-            ["condition number max", _g(d["condition_number_max"]), _g(d["t_condition_number_max"], ".3f")],
+            ["manipulability min", number(d["manipulability_min"]), number(d["t_manipulability_min"], ".3f")],
+            ["σmin min", number(d["sigma_min_min"]), number(d["t_sigma_min_min"], ".3f")],
+            ["condition number max", number(d["condition_number_max"]), number(d["t_condition_number_max"], ".3f")],
         ],
     )
     out += [
@@ -151,22 +43,22 @@ def markdown(summary, robot, info):
     ]
     rows = [
         [
-            _g(e["t_start"], ".3f"),
-            _g(e["t_end"], ".3f"),
-            _g(e["sigma_min"]),
-            _g(e["t_sigma_min"], ".3f"),
+            number(e["t_start"], ".3f"),
+            number(e["t_end"], ".3f"),
+            number(e["sigma_min"]),
+            number(e["t_sigma_min"], ".3f"),
             e["class"] or "–",
         ]
         for e in d["near_singular_events"][:_ROWS]
     ]
     if rows:
         out += (
-            _table(["t start (s)", "t end (s)", "σmin", "at t (s)", "class"], rows)
+            markdown_table(["t start (s)", "t end (s)", "σmin", "at t (s)", "class"], rows)
             + _more(len(rows), d["near_singular_interval_count"])
             + [""]
         )
     out += ["![manipulability and σmin over time](singularity.png)", "", "## Joints", ""]
-    out += _table(
+    out += markdown_table(
         [
             "joint",
             "q min",
@@ -181,14 +73,14 @@ def markdown(summary, robot, info):
         [
             [
                 f"`{j}`",
-                _g(d["joint_position_min"][j]),
-                _g(d["joint_position_max"][j]),
-                _g(robot.lower[k]),
-                _g(robot.upper[k]),
-                _g(d["joint_limit_distance_min"][j]),
-                _g(d["joint_velocity_max"][j]),
-                _g(robot.velocity_limits[k]),
-                _g(d["joint_acceleration_max"][j]),
+                number(d["joint_position_min"][j]),
+                number(d["joint_position_max"][j]),
+                number(robot.lower[k]),
+                number(robot.upper[k]),
+                number(d["joint_limit_distance_min"][j]),
+                number(d["joint_velocity_max"][j]),
+                number(robot.velocity_limits[k]),
+                number(d["joint_acceleration_max"][j]),
             ]
             for k, j in enumerate(d["joint_names"])
         ],
@@ -215,16 +107,16 @@ def markdown(summary, robot, info):
             [
                 f"`{e['joint']}`",
                 e["kind"],
-                _g(e["t_start"], ".3f"),
-                _g(e["t_end"], ".3f"),
-                _g(e["extreme"]),
-                _g(e["t_extreme"], ".3f"),
+                number(e["t_start"], ".3f"),
+                number(e["t_end"], ".3f"),
+                number(e["extreme"]),
+                number(e["t_extreme"], ".3f"),
             ]
             for e in d[key][:_ROWS]
         ]
         if rows:
             out += (
-                _table(["joint", "kind", "t start (s)", "t end (s)", "closest / peak", "at t (s)"], rows)
+                markdown_table(["joint", "kind", "t start (s)", "t end (s)", "closest / peak", "at t (s)"], rows)
                 + _more(len(rows), total)
                 + [""]
             )
@@ -232,15 +124,15 @@ def markdown(summary, robot, info):
     out += [
         "## Timestamps",
         "",
-        f"Median sample interval {_g(d['median_sample_interval'])} s; gaps longer than {_g(summary.gaps.threshold)} s: **{len(gaps)}**"
+        f"Median sample interval {number(d['median_sample_interval'])} s; gaps longer than {number(summary.gaps.threshold)} s: **{len(gaps)}**"
         + (" (list truncated)" if d["timestamp_gaps_truncated"] else "")
         + ".",
         "",
     ]
     if gaps:
-        out += _table(
+        out += markdown_table(
             ["after t (s)", "before t (s)", "length (s)"],
-            [[_g(a, ".3f"), _g(b, ".3f"), _g(b - a)] for a, b in gaps[:_ROWS]],
+            [[number(a, ".3f"), number(b, ".3f"), number(b - a)] for a, b in gaps[:_ROWS]],
         ) + [""]
     dropped = d["dropped_samples"]
     if sum(dropped.values()):
@@ -252,9 +144,9 @@ def markdown(summary, robot, info):
     out += [
         "## Tool",
         "",
-        f"Path length {_g(d['tool_path_length'])} m; speed max {_g(d['tool_speed_max'])} m/s at t = {_g(d['t_tool_speed_max'], '.3f')} s; "
-        f"angular speed max {_g(d['tool_angular_speed_max'])} rad/s; bounding box x [{_g(lo[0])}, {_g(hi[0])}], "
-        f"y [{_g(lo[1])}, {_g(hi[1])}], z [{_g(lo[2])}, {_g(hi[2])}] m (base frame).",
+        f"Path length {number(d['tool_path_length'])} m; speed max {number(d['tool_speed_max'])} m/s at t = {number(d['t_tool_speed_max'], '.3f')} s; "
+        f"angular speed max {number(d['tool_angular_speed_max'])} rad/s; bounding box x [{number(lo[0])}, {number(hi[0])}], "
+        f"y [{number(lo[1])}, {number(hi[1])}], z [{number(lo[2])}, {number(hi[2])}] m (base frame).",
         "",
         "![tool path](tool_path.png)",
         "",
@@ -262,10 +154,10 @@ def markdown(summary, robot, info):
     if d["joint_effort_max"] or d["wrench_torque_max"]:
         out += ["## Efforts and torques", ""]
         rows = [
-            [f"`{j}`", _g(d["joint_effort_max"].get(j)), _g(d["wrench_torque_max"].get(j)), _g(robot.effort_limits[k])]
+            [f"`{j}`", number(d["joint_effort_max"].get(j)), number(d["wrench_torque_max"].get(j)), number(robot.effort_limits[k])]
             for k, j in enumerate(d["joint_names"])
         ]
-        out += _table(
+        out += markdown_table(
             [
                 "joint",
                 "\\|effort\\| max (messages)",

@@ -5,10 +5,13 @@ RecordingSummary's values and the bag's info dict); with --out it first writes r
 (report.write_report, imported only then, as Matplotlib is).
 """
 
-import numpy as np
+from functools import partial
 
 from ..commands.common import print_json
 from .bag import analyse_bag
+from .formatting import number
+
+_number = partial(number, missing="n/a")  # the summary shows a missing value as "n/a"
 
 
 def run_single(path, robot, options, args):
@@ -29,10 +32,6 @@ def run_single(path, robot, options, args):
     return 0
 
 
-def _fmt(x, spec=".4g"):
-    return "n/a" if x is None or not np.isfinite(x) else format(x, spec)
-
-
 def print_summary(d, info):
     """The readable summary on stdout."""
     source = "" if info["robot_source"] == "--robot" else f" from the bag's {info['robot_source']}"
@@ -42,15 +41,15 @@ def print_summary(d, info):
     src = d["velocity_source"]
     print(f"velocities: {src['messages']} from the messages, {src['differentiated']} differentiated")
     print(
-        f"manipulability min {_fmt(d['manipulability_min'])} at t = {d['t_manipulability_min']:.3f} s; "
-        f"sigma_min min {_fmt(d['sigma_min_min'])} at t = {d['t_sigma_min_min']:.3f} s; "
-        f"condition number max {_fmt(d['condition_number_max'])} at t = {d['t_condition_number_max']:.3f} s"
+        f"manipulability min {_number(d['manipulability_min'])} at t = {d['t_manipulability_min']:.3f} s; "
+        f"sigma_min min {_number(d['sigma_min_min'])} at t = {d['t_sigma_min_min']:.3f} s; "
+        f"condition number max {_number(d['condition_number_max'])} at t = {d['t_condition_number_max']:.3f} s"
     )
     events = d["near_singular_events"]
     print(f"near-singular intervals (sigma_min < {d['sigma_threshold']:g}): {d['near_singular_interval_count']}")
     for e in events[:10]:
         print(
-            f"  {e['t_start']:.3f} - {e['t_end']:.3f} s, sigma_min {_fmt(e['sigma_min'])} at {e['t_sigma_min']:.3f} s ({e['class'] or 'no class'})"
+            f"  {e['t_start']:.3f} - {e['t_end']:.3f} s, sigma_min {_number(e['sigma_min'])} at {e['t_sigma_min']:.3f} s ({e['class'] or 'no class'})"
         )
     if len(events) > 10:
         print(f"  ... and {len(events) - 10} more (--json or --out lists them)")
@@ -58,19 +57,19 @@ def print_summary(d, info):
     print(f"{'joint':<{width}}  {'q min':>9} {'q max':>9} {'to limit':>9} {'|qd| max':>9} {'|qdd| max':>10}")
     for j in d["joint_names"]:
         print(
-            f"{j:<{width}}  {_fmt(d['joint_position_min'][j], '9.4f')} {_fmt(d['joint_position_max'][j], '9.4f')} "
-            f"{_fmt(d['joint_limit_distance_min'][j], '9.4f')} {_fmt(d['joint_velocity_max'][j], '9.4f')} {_fmt(d['joint_acceleration_max'][j], '10.4g')}"
+            f"{j:<{width}}  {_number(d['joint_position_min'][j], '9.4f')} {_number(d['joint_position_max'][j], '9.4f')} "
+            f"{_number(d['joint_limit_distance_min'][j], '9.4f')} {_number(d['joint_velocity_max'][j], '9.4f')} {_number(d['joint_acceleration_max'][j], '10.4g')}"
         )
     print(
-        f"tool: path {d['tool_path_length']:.4g} m, speed max {_fmt(d['tool_speed_max'])} m/s at t = {d['t_tool_speed_max']:.3f} s, "
-        f"angular speed max {_fmt(d['tool_angular_speed_max'])} rad/s"
+        f"tool: path {d['tool_path_length']:.4g} m, speed max {_number(d['tool_speed_max'])} m/s at t = {d['t_tool_speed_max']:.3f} s, "
+        f"angular speed max {_number(d['tool_angular_speed_max'])} rad/s"
     )
     for key, label in (
         ("joint_effort_max", "effort max"),
         ("wrench_torque_max", f"J^T F max ({info['wrench_topic']})"),
     ):
         if d[key]:
-            print(f"{label}: " + ", ".join(f"{j} {_fmt(v)}" for j, v in d[key].items()))
+            print(f"{label}: " + ", ".join(f"{j} {_number(v)}" for j, v in d[key].items()))
     c = d["event_counts"]
     print(
         f"events: limit approaches {c['position_lower'] + c['position_upper'] + c['velocity']}, velocity spikes {c['velocity_spike']}, "
