@@ -31,7 +31,7 @@ from distributed import Client, LocalCluster, as_completed
 
 from velkin_core.errors import VelkinError
 
-from ..commands.common import print_json
+from ..json_output import print_json
 from . import fleet_report
 from .bag import analyse_bag
 from .fleet_rows import SigmaHistogram, bag_row

@@ -12,7 +12,7 @@ from functools import partial
 
 import numpy as np
 
-from ..commands.common import json_text
+from ..json_output import json_text
 from .fleet_rows import SIGMA_BINS, WORST_EVENTS
 from .formatting import markdown_table, number
 

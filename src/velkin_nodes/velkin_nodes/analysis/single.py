@@ -7,7 +7,7 @@ RecordingSummary's values and the bag's info dict); with --out it first writes r
 
 from functools import partial
 
-from ..commands.common import print_json
+from ..json_output import print_json
 from .bag import analyse_bag
 from .formatting import number
 

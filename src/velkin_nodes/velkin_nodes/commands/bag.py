@@ -21,7 +21,7 @@ from velkin_msgs_adapters.bag_reader import BagReader
 from velkin_msgs_adapters.bag_reindex import BACKUP_SUFFIX, reindex
 from velkin_msgs_adapters.time import NS_PER_S
 
-from .common import print_json
+from ..json_output import print_json
 
 
 def add_parser(sub):

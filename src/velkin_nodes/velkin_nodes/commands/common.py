@@ -1,8 +1,5 @@
 """Options and parsing shared by the subcommands."""
 
-import json
-import math
-
 import numpy as np
 
 from velkin_core.errors import VelkinError
@@ -52,30 +49,6 @@ def parse_q(text, robot):
             f"--q: expected {robot.n} values for {robot.name} joints {list(robot.joint_names)}, got {values.size} ({text!r})"
         )
     return values
-
-
-def json_text(obj):
-    """``obj`` as JSON text; non-finite numbers become null (JSON has no inf), numpy values plain numbers."""
-    return json.dumps(_finite(obj))
-
-
-def print_json(obj):
-    """One JSON object on stdout (json_text)."""
-    print(json_text(obj))
-
-
-def _finite(x):
-    if isinstance(x, np.ndarray):
-        return _finite(x.tolist())
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
 
 
 def format_matrix(M, row_labels, col_labels, width=10, digits=4):

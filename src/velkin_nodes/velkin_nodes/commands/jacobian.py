@@ -5,7 +5,8 @@ import numpy as np
 from velkin_core.kinematics import FRAMES, jacobian
 from velkin_core.singularity import SingularityAnalyzer, metrics_from_singular_values, rank_tolerance
 
-from .common import add_q_option, add_robot_options, format_matrix, parse_q, print_json, robot_from_args
+from ..json_output import print_json
+from .common import add_q_option, add_robot_options, format_matrix, parse_q, robot_from_args
 
 ROWS = ("vx", "vy", "vz", "wx", "wy", "wz")
 

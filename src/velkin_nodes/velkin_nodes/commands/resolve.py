@@ -4,7 +4,8 @@ from velkin_core.errors import VelkinError
 from velkin_core.resolver import STATUSES, Resolver
 from velkin_core.singularity import ROWS
 
-from .common import add_q_option, add_robot_options, parse_q, parse_vector, print_json, robot_from_args
+from ..json_output import print_json
+from .common import add_q_option, add_robot_options, parse_q, parse_vector, robot_from_args
 
 
 def add_parser(sub):

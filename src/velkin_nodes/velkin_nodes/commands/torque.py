@@ -3,7 +3,8 @@
 from velkin_core.dynamics import gravity_torques
 from velkin_core.statics import joint_torques
 
-from .common import add_q_option, add_robot_options, format_matrix, parse_q, parse_vector, print_json, robot_from_args
+from ..json_output import print_json
+from .common import add_q_option, add_robot_options, format_matrix, parse_q, parse_vector, robot_from_args
 
 
 def add_parser(sub):

@@ -5,7 +5,8 @@ import numpy as np
 from velkin_core.errors import VelkinError
 from velkin_core.trajectory import cubic, lspb, quintic
 
-from .common import add_robot_options, parse_vector, print_json, robot_from_args
+from ..json_output import print_json
+from .common import add_robot_options, parse_vector, robot_from_args
 
 PROFILES = {"cubic": cubic, "quintic": quintic, "lspb": lspb}
 
