@@ -371,3 +371,82 @@ def test_unreachable_scheduler_and_bad_workers_are_input_errors(capsys, fleet, m
     assert code == 2 and "--workers" in err
     code, _, err = analyse(capsys, fleet["good"][0], fleet["good"][1], "--scheduler", f"tcp://127.0.0.1:{free_port()}")
     assert code == 2 and "--scheduler" in err
+
+
+def certificate_authority(directory, name):
+    """A certificate authority and one certificate it signed for 127.0.0.1 / localhost (for the scheduler, the
+    workers and the client alike, as Dask's TLS examples use), as PEM files: (ca.pem, cert.pem, key.pem)."""
+    import datetime
+    import ipaddress
+
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    now = datetime.datetime.now(datetime.timezone.utc)
+
+    def certificate(subject, issuer, public_key, signing_key, ca):
+        builder = (x509.CertificateBuilder().subject_name(subject).issuer_name(issuer).public_key(public_key)
+                   .serial_number(x509.random_serial_number()).not_valid_before(now - datetime.timedelta(days=1))
+                   .not_valid_after(now + datetime.timedelta(days=1))
+                   .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True))
+        if not ca:
+            builder = builder.add_extension(x509.SubjectAlternativeName(
+                [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]), critical=False)
+        return builder.sign(signing_key, hashes.SHA256())
+
+    ca_key, key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
+    ca_name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, f"{name} CA")])
+    ca = certificate(ca_name, ca_name, ca_key.public_key(), ca_key, True)
+    cert = certificate(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "127.0.0.1")]), ca_name, key.public_key(), ca_key, False)
+    paths = [directory / f"{name}-ca.pem", directory / f"{name}-cert.pem", directory / f"{name}-key.pem"]
+    paths[0].write_bytes(ca.public_bytes(serialization.Encoding.PEM))
+    paths[1].write_bytes(cert.public_bytes(serialization.Encoding.PEM))
+    paths[2].write_bytes(key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
+                                           serialization.NoEncryption()))
+    return [str(p) for p in paths]
+
+
+def tls_flags(ca, cert, key):
+    return ["--tls-ca-file", ca, "--tls-cert", cert, "--tls-key", key]
+
+
+def test_a_secured_cluster_runs_the_fleet_and_refuses_a_client_without_its_certificate(fleet, singles, tmp_path, capsys):
+    """A scheduler and a worker started with Dask's TLS flags: velkin analyze with the cluster's certificates gets
+    every bag's row; without certificates it says what is missing; with another authority's it is refused."""
+    ours, theirs = certificate_authority(tmp_path, "cluster"), certificate_authority(tmp_path, "stranger")
+    port = free_port()
+    address = f"tls://127.0.0.1:{port}"
+    local = ["--no-dashboard", "--dashboard-address", "127.0.0.1:0"]
+    procs = [subprocess.Popen([DASK, "scheduler", "--protocol", "tls", "--host", "127.0.0.1", "--port", str(port),
+                               *tls_flags(*ours), *local], stdout=subprocess.DEVNULL, stderr=open(tmp_path / "scheduler.log", "w"))]
+    try:
+        procs.append(subprocess.Popen([DASK, "worker", address, "--host", "127.0.0.1", "--nworkers", "1", "--nthreads", "1",
+                                       *tls_flags(*ours), *local],
+                                      stdout=subprocess.DEVNULL, stderr=open(tmp_path / "worker.log", "w")))
+        velkin = subprocess.run(
+            [sys.executable, "-m", "velkin_nodes.cli", "analyze", fleet["root"], "--scheduler", address, "--json",
+             *tls_flags(*ours)], capture_output=True, text=True, timeout=300)
+        assert velkin.returncode == 1, velkin.stderr + (tmp_path / "scheduler.log").read_text()
+        check_rows_equal_singles(json.loads(velkin.stdout), fleet, singles)
+
+        code, out, err = analyse(capsys, fleet["root"], "--scheduler", address)  # no certificates at all
+        assert code == 2 and not out and "--tls-ca-file" in err and "tls://" in err, err
+        code, out, err = analyse(capsys, fleet["root"], "--scheduler", address, *tls_flags(*theirs))
+        assert code == 2 and not out and "cannot connect" in err, err
+        code, out, err = analyse(capsys, fleet["root"], "--scheduler", address, "--tls-ca-file", ours[0])
+        assert code == 2 and "--tls-cert" in err, err
+        code, out, err = analyse(capsys, fleet["root"], "--scheduler", address, *tls_flags(ours[0], ours[1], str(tmp_path / "nope.pem")))
+        assert code == 2 and "--tls-key" in err and "nope.pem" in err, err
+        code, out, err = analyse(capsys, fleet["root"], "--scheduler", f"tcp://127.0.0.1:{port}", *tls_flags(*ours))
+        assert code == 2 and "--tls-ca-file" in err and "tls://" in err, err
+    finally:
+        for p in reversed(procs):
+            p.send_signal(signal.SIGINT)
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()

@@ -9,7 +9,9 @@ rerun on the others by the Dask scheduler (up to ``distributed.scheduler.allowed
 
 ``--workers N`` starts a LocalCluster of N single-threaded worker processes bound to 127.0.0.1 (its HTTP
 servers, the dashboard among them, on 127.0.0.1 with ports the system picks); ``--scheduler ADDRESS`` connects to a running cluster, whose workers must import velkin and read the
-bags at the same paths.
+bags at the same paths. A ``tls://`` scheduler is reached with Dask's own TLS security (mutual: the cluster checks
+this client's certificate, the client the cluster's), from ``--tls-ca-file/--tls-cert/--tls-key`` as ``dask
+scheduler`` and ``dask worker`` take them, else from Dask's ``distributed.comm.tls`` configuration.
 
 Dask's nanny starts worker processes with MALLOC_TRIM_THRESHOLD_=65536 (``distributed.nanny.pre-spawn-environ``).
 Setting it turns off glibc's dynamic mmap threshold, so every large numpy temporary is mapped and unmapped
@@ -28,6 +30,7 @@ from contextlib import contextmanager
 
 import dask.config
 from distributed import Client, LocalCluster, as_completed
+from distributed.security import Security
 
 from velkin_core.errors import VelkinError
 
@@ -103,13 +106,40 @@ class FleetProgress:
             sys.stderr.flush()
 
 
+def cluster_security(scheduler, ca_file=None, cert=None, key=None):
+    """The Dask Security for reaching ``scheduler``: None for tcp://, for tls:// the given PEM files (key defaults to
+    the cert file, as in Dask) or else Dask's distributed.comm.tls configuration. Raises VelkinError naming the option
+    when a file is missing or the options do not fit the address."""
+    given = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
+    tls = bool(scheduler) and scheduler.startswith("tls://")
+    if not tls:
+        if any(given.values()):
+            option = next(name for name, value in given.items() if value)
+            raise VelkinError(f"{option}: goes with --scheduler tls://ADDRESS, got --scheduler {scheduler!r}")
+        return None
+    for option, path in given.items():
+        if path and not os.path.isfile(path):
+            raise VelkinError(f"{option}: no such file {path!r} (expected a PEM file)")
+    if any(given.values()):
+        if not (ca_file and cert):
+            raise VelkinError("--tls-ca-file and --tls-cert: both are needed for a tls:// scheduler (and --tls-key "
+                              f"unless the key is in the certificate file), got {', '.join(n for n, v in given.items() if v)}")
+        return Security(tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
+    security = Security()  # Dask's distributed.comm.tls configuration
+    if not (security.tls_ca_file and security.tls_client_cert):
+        raise VelkinError(f"--scheduler {scheduler}: a tls:// cluster needs this client's certificates: --tls-ca-file, "
+                          "--tls-cert, --tls-key (or Dask's distributed.comm.tls configuration)")
+    return security
+
+
 @contextmanager
-def fleet_client(workers=None, scheduler=None):
-    """A dask.distributed Client: connected to ``scheduler``, else to a new LocalCluster of ``workers`` processes
-    (default: the number of cores), single-threaded, everything on 127.0.0.1. Both are closed on exit."""
+def fleet_client(workers=None, scheduler=None, security=None):
+    """A dask.distributed Client: connected to ``scheduler`` (with ``security``, see cluster_security), else to a new
+    LocalCluster of ``workers`` processes (default: the number of cores), single-threaded, everything on 127.0.0.1.
+    Both are closed on exit."""
     if scheduler:
         try:
-            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT, security=security)
         except (OSError, ValueError, TypeError) as e:
             raise VelkinError(f"--scheduler: cannot connect to {scheduler!r}: {e}") from None
         with client:
@@ -163,9 +193,10 @@ def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None)
 def run_fleet(paths, robot, options, args):
     """`velkin analyze` with several bags: the job on Dask, then the table, --json or --out. Exit status 1 when a bag
     failed."""
+    security = cluster_security(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
     progress = FleetProgress(len(paths), sum(bag_bytes(p) for p in paths), not args.quiet)
     try:
-        with fleet_client(args.workers, args.scheduler) as client:
+        with fleet_client(args.workers, args.scheduler, security) as client:
             rows = analyse_fleet(paths, robot, options, client, report_dir=args.out, progress=progress)
     finally:
         progress.close()

@@ -26,7 +26,7 @@ def add_parser(sub):
         "J^T F where a geometry_msgs/WrenchStamped topic exists. Events: near-singular intervals, limit approaches, "
         "velocity/acceleration spikes, timestamp gaps. Times are seconds from the first JointState's header stamp.",
         epilog="Examples: velkin analyze bags/demo --robot ur5e --out report/ ; velkin analyze run.mcap --robot arm.urdf --json ; "
-        "velkin analyze 'recordings/**/*.mcap' --workers 2 --out fleet/ ; velkin analyze recordings/ --scheduler tcp://10.0.0.5:8786. "
+        "velkin analyze 'recordings/**/*.mcap' --workers 2 --out fleet/ ; velkin analyze recordings/ --scheduler tcp://10.0.0.5:8786 ; velkin analyze recordings/ --scheduler tls://10.0.0.5:8786 --tls-ca-file ca.pem --tls-cert me.pem --tls-key me.key. "
         "Without --robot each bag's recorded /robot_description (std_msgs/String) is the model. "
         "Exit status: 0, 1 when a bag of a fleet job failed (its row says why), 2 on bad input.",
     )
@@ -74,8 +74,17 @@ def add_parser(sub):
     fleet.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (`dask scheduler`, `dask worker ADDRESS`)",
+        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (`dask scheduler`, `dask worker ADDRESS`); "
+        "tls://ADDRESS for a secured one",
     )
+    tls = p.add_argument_group(
+        "TLS (a --scheduler tls://ADDRESS cluster)",
+        "The same files and flags as `dask scheduler` and `dask worker` take. Without them, Dask's own configuration "
+        "applies (distributed.comm.tls.ca-file, .client.cert, .client.key).",
+    )
+    tls.add_argument("--tls-ca-file", metavar="PEM", help="the certificate authority that signed the cluster's certificates")
+    tls.add_argument("--tls-cert", metavar="PEM", help="this client's certificate (signed by that authority)")
+    tls.add_argument("--tls-key", metavar="PEM", help="this client's private key (may be in the --tls-cert file)")
     p.set_defaults(run=run)
 
 
@@ -88,6 +97,6 @@ def run(args):
         from ..analysis.fleet import run_fleet
 
         return run_fleet(paths, robot, options, args)
-    if args.workers is not None or args.scheduler:
-        print("velkin analyze: note: one bag is analysed in this process; --workers/--scheduler unused", file=sys.stderr)
+    if args.workers is not None or args.scheduler or args.tls_ca_file or args.tls_cert or args.tls_key:
+        print("velkin analyze: note: one bag is analysed in this process; --workers/--scheduler/--tls-* unused", file=sys.stderr)
     return run_single(paths[0], robot, options, args)
