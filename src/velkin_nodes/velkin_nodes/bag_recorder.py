@@ -14,7 +14,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from velkin_core.errors import VelkinError
 from velkin_msgs_adapters.mcap_schema import message_class
 
-from .node_common import VelkinNode, run_node
+from .node.base import VelkinNode
+from .node.executable import run_node
 
 
 def default_output():

@@ -79,7 +79,8 @@ def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None, namespac
 
     from .bag_recorder import BagRecorder
     from .jacobian_server import JacobianServer
-    from .node_common import ROBOT_DESCRIPTION_QOS, make_executor
+    from .node.executable import make_executor
+    from .node.qos import ROBOT_DESCRIPTION_QOS
     from .trajectory_generator import TrajectoryGenerator
     from .twist_resolver import TwistResolver
     from .wrench_to_torque import WrenchToTorque

@@ -23,7 +23,9 @@ from velkin_msgs_adapters.arrays import jacobian_to_multiarray
 from velkin_msgs_adapters.diagnostics import SingularityMetrics, singularity_diagnostics
 from velkin_msgs_adapters.markers import manipulability_markers
 
-from .node_common import DEFAULT_QOS, VelkinNode, run_node
+from .node.base import VelkinNode
+from .node.executable import run_node
+from .node.qos import DEFAULT_QOS
 
 LEVELS = ("OK", "WARN", "ERROR")
 

@@ -24,7 +24,9 @@ from velkin_core.errors import VelkinError
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state, joint_state_to_arrays
 from velkin_msgs_adapters.trajectory import joint_trajectory_to_samples, samples_to_joint_trajectory
 
-from .node_common import DEFAULT_QOS, VelkinNode, run_node
+from .node.base import VelkinNode
+from .node.executable import run_node
+from .node.qos import DEFAULT_QOS
 
 PROFILES = ("cubic", "quintic", "lspb", "spline")
 

@@ -42,7 +42,10 @@ from velkin_msgs_adapters.diagnostics import diagnostic_array, diagnostic_status
 from velkin_msgs_adapters.geometry import twist_stamped_to_array, twist_to_array
 from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
-from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
+from .node.base import VelkinNode
+from .node.executable import run_node
+from .node.input_accounting import frame_name
+from .node.qos import DEFAULT_QOS
 
 # status -> diagnostic level; "timed_out" (no fresh command: stopped) is the normal idle state.
 STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WARN", "timed_out": "OK", "stopping": "OK",

@@ -22,7 +22,10 @@ from velkin_core import statics
 from velkin_msgs_adapters.geometry import array_to_wrench_stamped, wrench_stamped_to_array
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 
-from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
+from .node.base import VelkinNode
+from .node.executable import run_node
+from .node.input_accounting import frame_name
+from .node.qos import DEFAULT_QOS
 
 
 class WrenchToTorque(VelkinNode):
