@@ -26,7 +26,7 @@ class Harness:
     """Nodes under test and a probe node (publishers, recording subscriptions) spun by one executor."""
 
     def __init__(self, context):
-        from velkin_nodes.node_common import make_executor
+        from velkin_nodes.node.executable import make_executor
 
         self.context = context
         self.ns = next(_NAMESPACES)

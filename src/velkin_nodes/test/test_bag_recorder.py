@@ -8,7 +8,7 @@ from std_msgs.msg import String
 
 from velkin_core.errors import VelkinError
 from velkin_nodes.bag_recorder import BagRecorder
-from velkin_nodes.node_common import ROBOT_DESCRIPTION_QOS
+from velkin_nodes.node.qos import ROBOT_DESCRIPTION_QOS
 
 
 def read_bag(path):

@@ -8,7 +8,7 @@ from velkin_core.kinematics import jacobian
 from velkin_core.loader import load_robot
 from velkin_msgs_adapters.geometry import array_to_twist_stamped
 from velkin_nodes.jacobian_server import JacobianServer
-from velkin_nodes.node_common import NAME_CHECK_DELAY
+from velkin_nodes.node.base import NAME_CHECK_DELAY
 from velkin_nodes.twist_resolver import TwistResolver
 from velkin_nodes.wrench_to_torque import WrenchToTorque
 

@@ -10,7 +10,8 @@ from std_msgs.msg import String
 
 import velkin_core
 from velkin_core.errors import VelkinError
-from velkin_nodes.node_common import ROBOT_DESCRIPTION_QOS, VelkinNode
+from velkin_nodes.node.base import VelkinNode
+from velkin_nodes.node.qos import ROBOT_DESCRIPTION_QOS
 
 UR5E_URDF = (Path(velkin_core.__file__).parent / "robots" / "ur5e.urdf").read_text()
 
@@ -167,3 +168,24 @@ def test_every_node_parameter_is_described_and_numbers_have_ranges(harness, tmp_
         assert len(d.description) > 10, (name, pname)
         if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
             assert d.floating_point_range or d.integer_range, (name, pname)
+
+
+def test_node_common_still_exports_the_names_that_moved():
+    """velkin_nodes.node_common (the module before the split) re-exports every public name it had: the same objects."""
+    import velkin_nodes.node_common as old
+    from velkin_nodes.node import base, executable, input_accounting, kernel_warmup, model_source, parameters, qos
+
+    homes = {
+        base: ("VelkinNode", "NAME_CHECK_DELAY"),
+        parameters: ("ParameterError", "ParamSpec", "T"),
+        model_source: ("MODEL_PARAMS",),
+        input_accounting: ("frame_name",),
+        kernel_warmup: ("COMPILE_POLL",),
+        executable: ("run_node", "make_executor", "SHUTDOWN_TIMEOUT"),
+        qos: ("DEFAULT_QOS", "ROBOT_DESCRIPTION_QOS"),
+    }
+    moved = sorted(name for names in homes.values() for name in names)
+    assert sorted(old.__all__) == moved
+    for module, names in homes.items():
+        for name in names:
+            assert getattr(old, name) is getattr(module, name), name

@@ -170,7 +170,7 @@ def test_gravity_needs_inertia_at_run_time_too(harness):
 
 @pytest.mark.parametrize("value", ["abc", 1e9])
 def test_refused_at_start_in_process_raises_a_parameter_error(harness, value):
-    from velkin_nodes.node_common import ParameterError
+    from velkin_nodes.node.parameters import ParameterError
 
     with pytest.raises(ParameterError, match="parameter rate="):
         harness.start(TwistResolver, robot="ur5e", rate=value)
