@@ -27,7 +27,7 @@ UR5E_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wris
 STARTED = {"bag_recorder": "recording "}  # the log line a node writes once it is constructed
 STARTED_DEFAULT = "robot 'ur5e' from"
 # Limits against a hang, not measurements: ten processes start at once beside 1 kHz traffic, on a machine that may be
-# busy with other work. A process hung in its shutdown ends itself after node_common's SHUTDOWN_TIMEOUT (30 s).
+# busy with other work. A process hung in its shutdown ends itself after SHUTDOWN_TIMEOUT (30 s, velkin_nodes.node.executable).
 START_LIMIT = 300.0
 EXIT_LIMIT = 120.0
 
