@@ -43,6 +43,8 @@ REFUSED = [
     ("twist_resolver", ["-p", "robot:=ur6"], "robot", ["'ur6'", "not a built-in robot"]),
     ("jacobian_server", [*UR5E, "-p", "tip_link:=nowhere"], "robot", ["tip_link='nowhere'", "nowhere"]),
     ("jacobian_server", [*UR5E, "-p", "frame:=world"], "frame", ["'world'", "['base', 'tool', 'space']"]),
+    ("twist_resolver", [*UR5E, "-p", "robot_description_updates:=sometimes"], "robot_description_updates",
+     ["'sometimes'", "when_idle", "never", "always"]),
     ("jacobian_server", [*UR5E, "-p", "sigma_min_warn:=abc"], "sigma_min_warn", ["'abc'", "a number"]),
     ("jacobian_server", [*UR5E, "-p", "sigma_min_error:=0.1"], "sigma_min_error", ["0.1", "sigma_min_warn"]),
     ("jacobian_server", [*UR5E, "-p", "condition_warn:=0.5"], "condition_warn", ["0.5", "out of range"]),

@@ -179,6 +179,10 @@ class TrajectoryGenerator(VelkinNode):
         self.get_logger().info(f"executing a {plan.duration:.3f} s plan ({len(t)} points)")
         self.on_timer()
 
+    def command_live(self):
+        """A plan is being executed (model updates wait until it ends, node.model_source)."""
+        return self.plan is not None
+
     def on_timer(self):
         if self.plan is None:
             return

@@ -304,6 +304,10 @@ class TwistResolver(VelkinNode):
         self.q = np.minimum(np.maximum(self.q + self.qdot * self.dt, self.robot.lower), self.robot.upper)  # clipped
         self.q_time = time.monotonic()
 
+    def command_live(self):
+        """A command moves the arm: fresh, or ramping down after its timeout (model updates wait, node.model_source)."""
+        return self.current_command(time.monotonic())[0] is not None
+
     def current_command(self, now):
         """(twist, frame, status) to resolve now: the fresh command, a ramp to zero, or None (stopped)."""
         if self.command is None:

@@ -123,6 +123,11 @@ class WrenchToTorque(VelkinNode):
         self.counters["wrenches"] += 1
         self.publish_efforts(msg.header.stamp)
 
+    def command_live(self):
+        """Efforts that hold the arm are being published: gravity compensation, or a wrench that has not expired (model
+        updates wait, node.model_source)."""
+        return self.p.gravity_compensation or (self.wrench is not None and bool(self.current_wrench().any()))
+
     def current_wrench(self):
         if self.wrench is None:
             return np.zeros(6)

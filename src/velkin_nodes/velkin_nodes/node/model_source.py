@@ -10,6 +10,14 @@ The model comes from, in this order (README, "Node reference"):
 ``base_link`` and ``tip_link`` select the chain. Changing any of these four at run time reloads the model; a
 value that does not load is rejected by the parameter callback, and the node keeps its current model.
 
+Anyone on the network can publish on ``/robot_description``, and a model with other link lengths changes every
+velocity a node commands. Once a model is in place, ``robot_description_updates`` says what a new one on the topic
+does: ``when_idle`` (the default) applies it only while no command is live (``command_live()``, which the nodes that
+move the arm override) and defers it with a warning otherwise, applying the newest deferred one as soon as the node is
+idle; ``never`` refuses it; ``always`` applies it at once, except that the joint set never changes under a live
+command (that update is deferred too). Deferred and refused updates are counted on ``/diagnostics``
+(``robot_description_deferred``, ``dropped.robot_description_refused``).
+
 A new model arrives in one of three places: ``start_model`` (the parameters given at start),
 ``_load_model_from_params`` (a run-time change of the model parameters) and ``_on_robot_description`` (a message on
 the topic). Each is first checked against every other parameter (``_check_with_model``: the node's limits must fit
@@ -25,6 +33,8 @@ from .parameters import ParameterError
 from .qos import ROBOT_DESCRIPTION_QOS
 
 MODEL_PARAMS = ("robot_description", "robot", "base_link", "tip_link")
+UPDATE_POLICIES = ("when_idle", "never", "always")
+IDLE_CHECK_PERIOD = 0.05  # s between two looks, while an update is deferred, at whether a command is still live
 
 
 class ModelSource:
@@ -36,8 +46,18 @@ class ModelSource:
         self.robot_source = None
         self._model_candidates = {}
         self._robot_sub = None
+        self._deferred_model = None
+        self._idle_timer = None
         self._needs_model = needs_model
         if needs_model:
+            self.declare(
+                "robot_description_updates",
+                "when_idle",
+                "what a new URDF on /robot_description does once a model is in place: when_idle = applied only while "
+                "no command is live (deferred with a warning otherwise), never = refused, always = applied at once "
+                "(a new joint set still waits until no command is live)",
+                choices=UPDATE_POLICIES,
+            )
             self.declare("base_link", "", "first link of the chain (default: the model's base / the URDF root)", validate=self._check_model)
             self.declare("tip_link", "", "last link of the chain (default: the model's tool / the URDF's single leaf)", validate=self._check_model)
             self.declare(
@@ -151,7 +171,42 @@ class ModelSource:
         if failed:
             self.drop("bad_robot_description", f"URDF on /robot_description not used: with it, {failed[0]}: {failed[1]}")
             return
+        policy = self.p.robot_description_updates
+        if self.robot is not None and policy == "never":
+            self.drop("robot_description_refused", f"a new URDF on /robot_description is refused (robot_description_updates: "
+                      f"never): the model stays {self.robot.name!r}")
+            return
+        new_joints = list(robot.joint_names) != list(self.robot.joint_names) if self.robot is not None else False
+        if self.robot is not None and (policy == "when_idle" or new_joints) and self.command_live():
+            self._defer_model(robot, "its joints differ from the current ones" if new_joints else "robot_description_updates: when_idle")
+            return
         self._set_robot(robot, "/robot_description topic")
+
+    def command_live(self):
+        """Whether a command is moving the arm now (the nodes that command motion override this); a deferred model
+        update waits until it is not."""
+        return False
+
+    def _defer_model(self, robot, why):
+        """Keep ``robot`` (the newest deferred update replaces an older one) until no command is live."""
+        self._deferred_model = robot
+        self.counters["robot_description_deferred"] += 1
+        self.get_logger().warning(f"a new URDF on /robot_description is deferred while a command is live ({why}): "
+                                  f"the model stays {self.robot.name!r} until the arm is idle")
+        if self._idle_timer is None:
+            self._idle_timer = self.create_timer(IDLE_CHECK_PERIOD, self._apply_deferred_model)
+
+    def _apply_deferred_model(self):
+        if self.command_live():
+            return
+        self.destroy_timer(self._idle_timer)
+        self._idle_timer = None
+        robot, self._deferred_model = self._deferred_model, None
+        failed = self._check_with_model(robot)  # the parameters may have changed meanwhile
+        if failed:
+            self.drop("bad_robot_description", f"deferred URDF from /robot_description not used: with it, {failed[0]}: {failed[1]}")
+            return
+        self._set_robot(robot, "/robot_description topic (deferred until no command was live)")
 
     def _set_robot(self, robot, source):
         self.robot = robot
