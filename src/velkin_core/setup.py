@@ -12,6 +12,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['numpy', 'numba', 'PyYAML'],
+    # Optional: profile jerk_limited (velkin_core.jerk_limited) imports ruckig when it plans; without it, a VelkinError.
+    extras_require={'jerk_limited': ['ruckig']},
     zip_safe=True,
     maintainer='velkin developers',
     maintainer_email='velkin@example.com',

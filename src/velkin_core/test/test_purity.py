@@ -1,5 +1,6 @@
 """velkin_core is a pure library: numpy, numba (its compiled kernels) and PyYAML (DH files) only, no ROS
-anywhere in it; Pinocchio, the test and benchmark oracle, is imported by none of the three packages."""
+anywhere in it; ruckig only inside velkin_core.jerk_limited's functions, loaded when a jerk-limited plan is made;
+Pinocchio, the test and benchmark oracle, is imported by none of the three packages."""
 
 import ast
 import pathlib
@@ -12,15 +13,25 @@ import velkin_nodes
 
 PACKAGE = pathlib.Path(velkin_core.__file__).parent
 ALLOWED = {"numpy", "numba", "yaml", "math", "dataclasses", "os", "xml", "concurrent", "functools", "itertools", "collections", "typing"}
+LAZY = {"ruckig": "jerk_limited.py"}  # optional: imported inside that module's functions only, never at its top level
+
+
+def imported_roots_of(node):
+    if isinstance(node, ast.Import):
+        yield from (a.name.split(".")[0] for a in node.names)
+    elif isinstance(node, ast.ImportFrom) and node.level == 0:
+        yield node.module.split(".")[0]
 
 
 def imported_roots(path):
-    tree = ast.parse(path.read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            yield from (a.name.split(".")[0] for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0:
-            yield node.module.split(".")[0]
+    for node in ast.walk(ast.parse(path.read_text())):
+        yield from imported_roots_of(node)
+
+
+def assert_runs(code):
+    """code run by a fresh Python exits 0."""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
 
 
 def test_every_module_imports_only_numpy_numba_yaml_and_the_standard_library():
@@ -28,19 +39,28 @@ def test_every_module_imports_only_numpy_numba_yaml_and_the_standard_library():
         f"{p.relative_to(PACKAGE)}: {root}"
         for p in PACKAGE.rglob("*.py")
         for root in imported_roots(p)
-        if root not in ALLOWED and root not in sys.stdlib_module_names
+        if root not in ALLOWED and root not in sys.stdlib_module_names and LAZY.get(root) != p.name
     }
     assert not offenders, offenders
 
 
+def test_ruckig_is_imported_only_when_a_jerk_limited_plan_is_made():
+    top_level = {root for node in ast.parse((PACKAGE / "jerk_limited.py").read_text()).body
+                 if isinstance(node, (ast.Import, ast.ImportFrom)) for root in imported_roots_of(node)}
+    assert "ruckig" not in top_level
+    assert_runs(
+        "import sys, velkin_core, velkin_core.trajectory, velkin_core.jerk_limited as jl;"
+        "before = 'ruckig' in sys.modules; jl.jerk_limited([0.0], [1.0], jerk_limits=1.0);"
+        "print(before, 'ruckig' in sys.modules); sys.exit(0 if (before, 'ruckig' in sys.modules) == (False, True) else 1)"
+    )
+
+
 def test_importing_velkin_core_loads_no_ros_and_no_plotting():
-    code = (
+    assert_runs(
         "import sys, velkin_core, velkin_core.urdf, velkin_core.recording;"
         "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_parser', 'sensor_msgs', 'matplotlib')];"
         "print(bad); sys.exit(1 if bad else 0)"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert done.returncode == 0, done.stdout + done.stderr
 
 
 def test_no_package_imports_the_pinocchio_oracle():
