@@ -52,6 +52,9 @@ REFUSED = [
     ("trajectory_generator", [*UR5E, "-p", "profile:=bang"], "profile", ["'bang'", "cubic"]),
     ("trajectory_generator", [*UR5E, "-p", "duration:=-1"], "duration", ["-1.0", "out of range"]),
     ("trajectory_generator", [*UR5E, "-p", "rate:=[1,2]"], "rate", ["[1, 2]", "a number"]),
+    ("trajectory_generator", [*UR5E, "-p", "max_jerk:=0"], "max_jerk", ["0.0", "out of range", "[0.001, 100000.0]"]),
+    ("trajectory_generator", [*UR5E, "-p", "max_jerk:=-10"], "max_jerk", ["-10.0", "out of range"]),
+    ("trajectory_generator", [*UR5E, "-p", "max_jerk:=abc"], "max_jerk", ["'abc'", "a number in [0.001, 100000.0]"]),
     ("bag_recorder", ["-p", "max_bag_size:=1.5"], "max_bag_size", ["1.5", "an integer"]),
     ("bag_recorder", ["-p", "compression:=gzip"], "compression", ["'gzip'", "zstd"]),
 ]
@@ -61,6 +64,7 @@ REFUSED_FROM_FILE = [
     ("twist_resolver", "robot: ur5e\n    stop_time: abc", "stop_time", ["'abc'", "a number"]),
     ("jacobian_server", "robot: ur5e\n    visualization_period: -1.0", "visualization_period", ["-1.0", "out of range"]),
     ("wrench_to_torque", "robot: elbow\n    gravity_compensation: true", "gravity_compensation", ["inertial"]),
+    ("trajectory_generator", "robot: ur5e\n    profile: jerk_limited\n    max_jerk: 0.0", "max_jerk", ["0.0", "out of range"]),
     ("twist_resolver", "robot: ur5e\n    integrate: true\n    initial_positions: [0, 1]", "initial_positions", ["expected 6 values"]),
 ]
 

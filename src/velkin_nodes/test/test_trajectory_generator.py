@@ -1,4 +1,5 @@
-"""trajectory_generator in process: the published plan equals the core's, streams to the goal, replaces smoothly."""
+"""trajectory_generator in process: the published plan equals the core's, streams to the goal, replaces smoothly;
+the jerk_limited profile keeps its limits and replaces continuously in q, q̇ and q̈."""
 import math
 
 import numpy as np
@@ -9,6 +10,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from velkin_core import trajectory as core_traj
+from velkin_core.jerk_limited import jerk_limited, jerk_limited_via_points
 from velkin_core.loader import load_robot
 from velkin_msgs_adapters.trajectory import joint_trajectory_to_samples
 from velkin_nodes.trajectory_generator import TrajectoryGenerator
@@ -156,3 +158,108 @@ def test_malformed_goals_dropped(harness, gen):
     goal.publish(goal_msg(Q0 + 1.0))  # too short for the limits: rejected with a reason
     assert harness.spin_until(lambda: node.drops["infeasible_goal"] == 1, 5.0)
     assert not node.set_parameters([Parameter("profile", value="bang-bang")])[0].successful
+
+
+# jerk_limited (ruckig). Limits are checked within ruckig's rounding, as in velkin_core's test_jerk_limited: 1e-9
+# relative for velocity and acceleration; jerk as q̈'s change between points dt apart, within J dt + 1e-11.
+REL = 1e-9
+
+
+def stamps(stream):
+    """Each setpoint's stamp (the instant it was evaluated for), in s from the first, exact to the ns."""
+    ns = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in stream]
+    return np.array([k - ns[0] for k in ns]) * 1e-9
+
+
+def test_jerk_limited_plan_equals_the_core_keeps_the_limits_and_arrives_exactly(harness, gen):
+    node, goal, via, plans, stream = gen(profile="jerk_limited", velocity_scale=0.5, max_acceleration=3.0, max_jerk=20.0,
+                                         sample_period=0.01)
+    qf = Q0 + np.array([1.0, 0.2, -0.5, 0.0, 0.0, 0.1])
+    goal.publish(goal_msg(qf))
+    assert harness.spin_until(lambda: plans and finished(node, stream), 60.0)
+    vmax = UR5E.velocity_limits * 0.5
+    expected = jerk_limited(Q0, qf, velocity_limits=vmax, acceleration_limits=3.0, jerk_limits=20.0)
+    t, q, qd, qdd = joint_trajectory_to_samples(plans[0], NAMES)
+    te, qe, qde, qdde = expected.sample(0.01)
+    np.testing.assert_allclose(t, te[1:], atol=1e-9)
+    for got, want in ((q, qe), (qd, qde), (qdd, qdde)):
+        np.testing.assert_allclose(got, want[1:], atol=1e-12)
+    assert np.all(np.abs(qd) <= vmax * (1 + REL)) and np.all(np.abs(qdd) <= 3.0 * (1 + REL))
+    assert np.all(np.abs(np.diff(qdd, axis=0)) <= 20.0 * np.diff(t)[:, None] + 1e-11)
+    assert np.abs(qdd).max() == pytest.approx(3.0, rel=1e-6)  # time-optimal: on a limit
+    np.testing.assert_array_equal(stream[-1][1].position, qf)  # exactly, at rest
+    assert not any(stream[-1][1].velocity)
+
+
+def test_jerk_limited_replacement_is_continuous_in_position_velocity_and_acceleration(harness, gen):
+    """A goal replaced while the arm accelerates: the setpoints (q, q̇ stamped with the instant they were evaluated
+    for) stay on one curve whose jerk is within max_jerk across the switch, and the new plan starts in the running
+    plan's state (q, q̇, q̈) at the switch instant."""
+    jmax, amax = 1.0, 0.5
+    node, goal, via, plans, stream = gen(profile="jerk_limited", velocity_scale=1.0, max_acceleration=amax, max_jerk=jmax,
+                                         rate=100.0)
+    goal.publish(goal_msg(Q0 + np.array([3.0, -2.0, 1.5, 2.5, -3.0, 3.0])))  # 5.4 s; |q̈| >= 0.3 over [0.3, 2.2] s
+    assert harness.spin_until(lambda: plans and node.plan is not None, 60.0)
+    first, first_start = node.plan, node.plan_start
+    assert harness.spin_until(lambda: stream and stamps(stream)[-1] >= 0.3, 60.0)
+    qf = Q0 + np.array([-0.5, 0.5, -0.5, -0.5, 0.5, -0.5])  # back the other way
+    goal.publish(goal_msg(qf))
+    assert harness.spin_until(lambda: len(plans) == 2, 60.0)
+    second, second_start = node.plan, node.plan_start
+    assert harness.spin_until(lambda: finished(node, stream), 60.0)
+    assert node.counters["goals"] == 2 and node.counters["plans_completed"] == 1
+    # The new plan starts in the running plan's state at the switch, and that was mid-motion, accelerating.
+    switch = (second_start - first_start) * 1e-9
+    assert 0.3 <= switch < first.duration
+    at_switch = first.evaluate(switch)
+    np.testing.assert_allclose(np.stack(second.evaluate(0.0)), np.stack(at_switch), rtol=0, atol=1e-12)
+    assert np.abs(at_switch[2]).max() > 0.05 and np.abs(at_switch[1]).max() > 0.05
+    # The setpoints as published: one curve with |q̇| <= v, |q̈| <= a, |q'''| <= j, the switch included.
+    t = stamps(stream)
+    q = np.array([m.position for _, m in stream])
+    qd = np.array([m.velocity for _, m in stream])
+    keep = np.concatenate([[True], np.diff(t) > 0])  # a setpoint evaluated twice for one instant counts once
+    t, q, qd = t[keep], q[keep], qd[keep]
+    assert t[0] < switch < t[-1]
+    dt = np.diff(t)[:, None]
+    # trapezoid rule on q̇: its error is at most j dt^3 / 12 (plus ruckig's 1e-8 arrival before the goal is held)
+    assert np.all(np.abs(np.diff(q, axis=0) - 0.5 * (qd[1:] + qd[:-1]) * dt) <= jmax * dt**3 / 12 * (1 + REL) + 1e-8)
+    mean_acc = np.diff(qd, axis=0) / dt  # q̈ at some instant inside each interval
+    assert np.all(np.abs(mean_acc) <= amax * (1 + REL) + 1e-9 / dt)
+    span = t[2:] - t[:-2]  # two such instants are at most this far apart
+    assert np.all(np.abs(np.diff(mean_acc, axis=0)) <= jmax * span[:, None] * (1 + REL) + 1e-9 / dt[1:] + 1e-9 / dt[:-1])
+    np.testing.assert_array_equal(q[-1], qf)
+
+
+def test_jerk_limited_via_points_are_reached_at_their_times(harness, gen):
+    node, goal, via, plans, stream = gen(profile="jerk_limited", sample_period=0.01, max_acceleration=5.0, max_jerk=50.0)
+    p1, p2 = Q0 + 0.3, Q0 + np.array([0.5, -0.1, 0.0, 0.4, 0.0, 0.6])
+    msg = JointTrajectory(joint_names=NAMES)
+    for p, sec in ((p1, 1.0), (p2, 2.0)):
+        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in p], time_from_start=Duration(sec=int(sec))))
+    via.publish(msg)
+    assert harness.spin_until(lambda: finished(node, stream), 60.0)
+    assert node.counters["via_point_plans"] == 1
+    t, q, qd, qdd = joint_trajectory_to_samples(plans[0], NAMES)
+    expected = jerk_limited_via_points(np.vstack([Q0, p1, p2]), [0.0, 1.0, 2.0], velocity_limits=UR5E.velocity_limits * 0.5,
+                                       acceleration_limits=5.0, jerk_limits=50.0)
+    np.testing.assert_allclose(q, expected.evaluate(t)[0], atol=1e-12)
+    np.testing.assert_allclose(q[np.argmin(np.abs(t - 1.0))], p1, atol=1e-8)
+    assert t[-1] == pytest.approx(2.0) and np.abs(qd[np.argmin(np.abs(t - 1.0))]).max() > 0.05  # moving through p1
+    assert np.all(np.abs(np.diff(qdd, axis=0)) <= 50.0 * np.diff(t)[:, None] + 1e-11)
+    np.testing.assert_array_equal(stream[-1][1].position, p2)
+
+
+def test_max_jerk_is_a_typed_parameter_with_a_range(harness, gen):
+    node, goal, via, plans, stream = gen(profile="jerk_limited")
+    descriptor = node.describe_parameter("max_jerk")
+    assert descriptor.type == Parameter.Type.DOUBLE.value and "jerk" in descriptor.description
+    assert descriptor.floating_point_range[0].from_value > 0.0
+    for bad in (0.0, -5.0, 1e9):
+        assert not node.set_parameters([Parameter("max_jerk", value=bad)])[0].successful
+    assert not node.set_parameters([Parameter("max_jerk", value="fast")])[0].successful
+    assert node.set_parameters([Parameter("max_jerk", value=0.001)])[0].successful  # too low to reach in 1 s
+    assert node.set_parameters([Parameter("duration", value=1.0)])[0].successful
+    goal.publish(goal_msg(Q0 + 0.5))
+    assert harness.spin_until(lambda: node.drops["infeasible_goal"] == 1, 30.0)
+    assert node.plan is None and not plans

@@ -7,12 +7,14 @@ plan sampled every ``sample_period``, header stamp zero = start on receipt, for 
 while executing, ``~/joint_command`` (sensor_msgs/JointState setpoints: position, velocity) at ``rate``.
 
 Profiles (velkin_core.trajectory): ``cubic``, ``quintic``, ``lspb`` (trapezoidal velocity), ``spline``
-(continuous-acceleration cubic spline; via points use Craig's heuristic velocities for the other profiles).
-``duration`` 0 = the shortest within the limits (velocity limits of the model x ``velocity_scale``,
-``max_acceleration``); the slowest joint sets it, all joints arrive together.
+(continuous-acceleration cubic spline; via points use Craig's heuristic velocities for the other profiles), and
+``jerk_limited`` (velkin_core.jerk_limited, by ruckig: time-optimal within ``max_jerk`` too, through via points
+segment by segment). ``duration`` 0 = the shortest within the limits (velocity limits of the model x
+``velocity_scale``, ``max_acceleration``, ``max_jerk``); the slowest joint sets it, all joints arrive together.
 
 A new goal while executing replaces the running plan smoothly: it starts from the current setpoint with its
-velocity (and acceleration, for quintic). LSPB starts at rest, so a replacement while moving uses a quintic.
+velocity (and acceleration, for quintic and jerk_limited: continuous in q, q̇ and q̈, via points included), at the
+instant that setpoint was evaluated for. LSPB starts at rest, so a replacement while moving uses a quintic.
 """
 
 import numpy as np
@@ -21,12 +23,13 @@ from trajectory_msgs.msg import JointTrajectory
 
 from velkin_core import trajectory as traj
 from velkin_core.errors import VelkinError
+from velkin_core.jerk_limited import jerk_limited, jerk_limited_via_points
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state, joint_state_to_arrays
 from velkin_msgs_adapters.trajectory import joint_trajectory_to_samples, samples_to_joint_trajectory
 
 from .node_common import DEFAULT_QOS, VelkinNode, run_node
 
-PROFILES = ("cubic", "quintic", "lspb", "spline")
+PROFILES = ("cubic", "quintic", "lspb", "spline", "jerk_limited")
 
 
 class TrajectoryGenerator(VelkinNode):
@@ -39,6 +42,7 @@ class TrajectoryGenerator(VelkinNode):
         self.declare("velocity_scale", 0.5, "fraction of the model's joint velocity limits a plan may use", range=(0.01, 1.0))
         self.declare("default_joint_velocity", 1.0, "velocity limit for joints whose model has none (rad/s or m/s)", range=(1e-6, 100.0))
         self.declare("max_acceleration", 2.0, "joint acceleration limit of a plan (rad/s^2 or m/s^2)", range=(1e-6, 1000.0))
+        self.declare("max_jerk", 10.0, "joint jerk limit of a jerk_limited plan (rad/s^3 or m/s^3)", range=(1e-3, 1e5))
         self.declare("rate", 100.0, "rate of ~/joint_command while executing (Hz)", range=(1.0, 2000.0),
                      apply=lambda _: self._restart_timer())
         self.declare("sample_period", 0.02, "time between the points of ~/joint_trajectory (s)", range=(0.001, 10.0))
@@ -71,14 +75,16 @@ class TrajectoryGenerator(VelkinNode):
             self.q = state[0]
 
     def _limits(self):
+        """Per joint: the velocity, acceleration and jerk limits of a plan."""
         v = self.robot.velocity_limits
         v = np.where(np.isfinite(v), v, self.p.default_joint_velocity) * self.p.velocity_scale
-        return v, np.full(self.robot.n, self.p.max_acceleration)
+        return v, np.full(self.robot.n, self.p.max_acceleration), np.full(self.robot.n, self.p.max_jerk)
 
-    def _start_state(self):
-        """(q, qdot, qddot) to plan from: the running plan's current setpoint, else the measured position at rest."""
+    def _start_state(self, now):
+        """(q, qdot, qddot) to plan from: the running plan's setpoint at node-clock time now, else the measured
+        position at rest."""
         if self.plan is not None:
-            q, qd, qdd = self.plan.evaluate(self._elapsed())
+            q, qd, qdd = self.plan.evaluate(self._elapsed(now))
             return np.asarray(q), np.asarray(qd), np.asarray(qdd)
         if self.q is None:
             return None
@@ -106,17 +112,21 @@ class TrajectoryGenerator(VelkinNode):
         except VelkinError as e:
             self.drop("bad_goal", str(e))
             return
-        start = self._start_state()
+        now = self.get_clock().now()  # the new plan starts at the instant its start state is taken for
+        start = self._start_state(now)
         if start is None:
             self.drop("no_joint_states", "goal before any joint_states: the start is unknown")
             return
         q0, qd0, qdd0 = start
-        v, a = self._limits()
+        v, a, j = self._limits()
         duration = self.p.duration or None
         profile = self.p.profile
         moving = bool(np.any(qd0 != 0) or np.any(qdd0 != 0))
         try:
-            if profile == "cubic":
+            if profile == "jerk_limited":
+                plan = jerk_limited(q0, qf, duration, qd0=qd0, qdd0=qdd0, velocity_limits=v, acceleration_limits=a,
+                                    jerk_limits=j, joint_names=self.robot.joint_names)
+            elif profile == "cubic":
                 plan = traj.cubic(q0, qf, duration, qd0=qd0, velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
             elif profile == "quintic" or (profile == "lspb" and moving):
                 plan = traj.quintic(q0, qf, duration, qd0=qd0, qdd0=qdd0, velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
@@ -129,7 +139,7 @@ class TrajectoryGenerator(VelkinNode):
             self.drop("infeasible_goal", f"goal rejected: {e}")
             return
         self.counters["goals"] += 1
-        self._start(plan)
+        self._start(plan, now)
 
     def on_via_points(self, msg):
         if self.robot is None:
@@ -141,33 +151,40 @@ class TrajectoryGenerator(VelkinNode):
         except VelkinError as e:
             self.drop("bad_via_points", str(e))
             return
-        start = self._start_state()
+        now = self.get_clock().now()
+        start = self._start_state(now)
         if start is None:
             self.drop("no_joint_states", "via points before any joint_states: the start is unknown")
             return
-        q0, qd0, _ = start
+        q0, qd0, qdd0 = start
         path = np.vstack([q0, points])
         times = None
         if np.all(t > 0) and np.all(np.diff(t) > 0):
             times = np.concatenate([[0.0], t])
-        v, a = self._limits()
+        v, a, j = self._limits()
         try:
-            plan = traj.via_points(path, times, method="spline" if self.p.profile == "spline" else "heuristic", qd0=qd0,
-                                   velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
+            if self.p.profile == "jerk_limited":
+                plan = jerk_limited_via_points(path, times, qd0=qd0, qdd0=qdd0, velocity_limits=v, acceleration_limits=a,
+                                               jerk_limits=j, joint_names=self.robot.joint_names)
+            else:
+                plan = traj.via_points(path, times, method="spline" if self.p.profile == "spline" else "heuristic", qd0=qd0,
+                                       velocity_limits=v, acceleration_limits=a, joint_names=self.robot.joint_names)
         except VelkinError as e:
             self.drop("infeasible_goal", f"via points rejected: {e}")
             return
         self.counters["via_point_plans"] += 1
-        self._start(plan)
+        self._start(plan, now)
 
     # ------------------------------------------------------------------ execution
 
-    def _elapsed(self, now=None):
-        return ((now or self.get_clock().now()).nanoseconds - self.plan_start) * 1e-9
+    def _elapsed(self, now):
+        """Seconds into the running plan at node-clock time now."""
+        return (now.nanoseconds - self.plan_start) * 1e-9
 
-    def _start(self, plan):
+    def _start(self, plan, now):
+        """Execute plan from node-clock time now (t = 0)."""
         self.plan = plan
-        self.plan_start = self.get_clock().now().nanoseconds
+        self.plan_start = now.nanoseconds
         t, q, qd, qdd = plan.sample(min(self.p.sample_period, max(plan.duration, 1e-3)))
         if t[0] == 0.0 and len(t) > 1:  # point 0 is the current state; controllers expect the first point ahead
             t, q, qd, qdd = t[1:], q[1:], qd[1:], qdd[1:]
