@@ -163,3 +163,49 @@ def test_negative_values_parse_as_values(capsys):
     assert code == 0
     assert json.loads(out)["positions"][-1] == [pytest.approx(-40.0)]
     assert math.isclose(json.loads(out)["positions"][0][0], -10.0)
+
+
+def test_trajectory_jerk_limited_keeps_every_limit_and_ends_exactly_at_rest(capsys):
+    limits = ["--max-velocity", "60", "--max-acceleration", "120", "--max-jerk", "600"]
+    code, out, err = run_cli(capsys, "trajectory", "--q0", "10,-20", "--qf", "100,5", "--profile", "jerk_limited", "--dt", "0.001",
+                             *limits, "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert {"profile", "duration", "t", "positions", "velocities", "accelerations"} == set(doc) and doc["profile"] == "jerk_limited"
+    t, q, qd, qdd = (np.array(doc[k]) for k in ("t", "positions", "velocities", "accelerations"))
+    assert q[-1].tolist() == [100.0, 5.0] and not qd[-1].any() and not qdd[-1].any()  # exactly, at rest
+    np.testing.assert_array_equal(q[0], [10.0, -20.0])
+    # within ruckig's rounding (velkin_core's test_jerk_limited): 1e-9 relative; jerk from q̈'s change per step
+    assert np.abs(qd).max() <= 60 * (1 + 1e-9) and np.abs(qdd).max() <= 120 * (1 + 1e-9)
+    assert np.all(np.abs(np.diff(qdd, axis=0)) <= 600 * np.diff(t)[:, None] + 1e-9)
+    # time-optimal, all limits reached on the 90 deg joint: T = d / v + v / a + a / j
+    assert doc["duration"] == pytest.approx(90 / 60 + 60 / 120 + 120 / 600, rel=1e-12)
+    code, out, _ = run_cli(capsys, "trajectory", "--q0", "10,-20", "--qf", "100,5", "--profile", "quintic", *limits[:4], "--json")
+    assert code == 0 and doc["duration"] < json.loads(out)["duration"]  # shorter than a quintic within the same v, a
+
+
+def test_trajectory_jerk_limited_with_a_robots_limits_and_a_table(capsys):
+    argv = ["trajectory", "--robot", "ur5e", "--q0", "0,0,0,0,0,0", "--qf", "90,-45,30,0,45,0", "--profile", "jerk_limited",
+            "--max-acceleration", "120", "--max-jerk", "600"]
+    code, out, err = run_cli(capsys, *argv, "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["joint_names"] == list(load_robot("ur5e").joint_names)
+    assert np.abs(np.array(doc["velocities"])).max() <= 180.0 * (1 + 1e-9)
+    code, out, _ = run_cli(capsys, *argv, "--dt", "0.5")
+    assert code == 0 and out.startswith(f"jerk_limited: {doc['duration']:.6g} s") and "peak |acceleration|" in out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--profile", "jerk_limited"], "--max-jerk: required with --profile jerk_limited"),
+        (["--profile", "quintic", "--max-jerk", "100", "--duration", "1"], "--max-jerk: only --profile jerk_limited"),
+        (["--profile", "jerk_limited", "--max-jerk", "0"], "--max-jerk: limits must be > 0"),
+        (["--profile", "jerk_limited", "--max-jerk", "1,2,3"], "--max-jerk: expected 1 or 2 values"),
+        (["--profile", "jerk_limited", "--max-jerk", "100", "--duration", "0.1"], "duration: 0.1 s is too short"),
+    ],
+)
+def test_trajectory_jerk_limited_bad_input_exits_2_naming_the_field(capsys, argv, message):
+    code, _, err = run_cli(capsys, "trajectory", "--q0", "0,0", "--qf", "90,10", *argv)
+    assert code == 2 and message in err, err

@@ -3,32 +3,38 @@
 import numpy as np
 
 from velkin_core.errors import VelkinError
+from velkin_core.jerk_limited import jerk_limited
 from velkin_core.trajectory import cubic, lspb, quintic
 
 from .common import add_robot_options, parse_vector, print_json, robot_from_args
 
-PROFILES = {"cubic": cubic, "quintic": quintic, "lspb": lspb}
+PROFILES = {"cubic": cubic, "quintic": quintic, "lspb": lspb, "jerk_limited": jerk_limited}
 
 
 def add_parser(sub):
     p = sub.add_parser(
         "trajectory",
-        help="sample a cubic, quintic or LSPB joint trajectory from Q0 to QF",
+        help="sample a cubic, quintic, LSPB or jerk-limited joint trajectory from Q0 to QF",
         description="Sample a trajectory from rest at Q0 to rest at QF, all joints arriving together: t, positions, "
         "velocities, accelerations. Units are the user's: degrees in, degrees out (s, deg/s, deg/s^2; metres for a "
         "model's prismatic joints). Without --duration the limits set it: --max-velocity / --max-acceleration, and "
-        "with --robot the model's velocity limits (converted to deg/s); the slowest joint sets the time.",
+        "with --robot the model's velocity limits (converted to deg/s); the slowest joint sets the time. "
+        "--profile jerk_limited (ruckig) is time-optimal within --max-jerk too, which it needs.",
         epilog="Examples: velkin trajectory --q0 15 --qf 75 --duration 3 --json;  "
-        "velkin trajectory --robot ur5e --q0 0,0,0,0,0,0 --qf 90,-45,30,0,45,0 --profile lspb --max-acceleration 120",
+        "velkin trajectory --robot ur5e --q0 0,0,0,0,0,0 --qf 90,-45,30,0,45,0 --profile lspb --max-acceleration 120;  "
+        "velkin trajectory --robot ur5e --q0 0,0,0,0,0,0 --qf 90,-45,30,0,45,0 --profile jerk_limited "
+        "--max-acceleration 120 --max-jerk 600",
     )
     add_robot_options(p, required=False)
     p.add_argument("--q0", required=True, metavar="Q", help="start, comma-separated (deg; m for prismatic joints)")
     p.add_argument("--qf", required=True, metavar="Q", help="goal, comma-separated, as many values as --q0")
     p.add_argument("--duration", type=float, metavar="T", help="duration in s (default: from the limits)")
-    p.add_argument("--profile", choices=tuple(PROFILES), default="cubic", help="cubic, quintic or lspb (default: cubic)")
+    p.add_argument("--profile", choices=tuple(PROFILES), default="cubic",
+                   help="cubic, quintic, lspb or jerk_limited (default: cubic)")
     p.add_argument("--dt", type=float, default=0.01, metavar="DT", help="sample step in s (default: 0.01)")
     p.add_argument("--max-velocity", metavar="V", help="velocity limit, one value or one per joint (deg/s)")
     p.add_argument("--max-acceleration", metavar="A", help="acceleration limit, one value or one per joint (deg/s^2)")
+    p.add_argument("--max-jerk", metavar="J", help="jerk limit of --profile jerk_limited, one value or one per joint (deg/s^3)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(run=run)
 
@@ -57,10 +63,17 @@ def run(args):
         names = list(robot.joint_names)
         model = np.where(robot.is_revolute, np.degrees(robot.velocity_limits), robot.velocity_limits)
         velocity = np.minimum(velocity, model)
-    if args.duration is None and np.all(np.isinf(velocity)) and np.all(np.isinf(acceleration)):
+    limits = {"velocity_limits": velocity, "acceleration_limits": acceleration}
+    if args.profile == "jerk_limited":
+        if args.max_jerk is None:
+            raise VelkinError("--max-jerk: required with --profile jerk_limited")
+        limits["jerk_limits"] = _limit_option(args.max_jerk, "--max-jerk", n)
+    elif args.max_jerk is not None:
+        raise VelkinError(f"--max-jerk: only --profile jerk_limited has a jerk limit, got --profile {args.profile}")
+    elif args.duration is None and np.all(np.isinf(velocity)) and np.all(np.isinf(acceleration)):
         raise VelkinError("--duration: required unless --robot (with velocity limits), --max-velocity or --max-acceleration give limits")
     labels = names or [f"q{k + 1}" for k in range(n)]
-    traj = PROFILES[args.profile](q0, qf, args.duration, velocity_limits=velocity, acceleration_limits=acceleration, joint_names=labels)
+    traj = PROFILES[args.profile](q0, qf, args.duration, joint_names=labels, **limits)
     t, q, qd, qdd = traj.sample(args.dt)
     if args.json:
         out = {"profile": args.profile, "duration": traj.duration}
