@@ -61,3 +61,8 @@ def test_velocities_for_a_forward_command_controller():
         multiarray_to_velocities(msg, 4)
     with pytest.raises(VelkinError, match="element 1 is nan"):
         velocities_to_multiarray([0.0, np.nan])
+    # Positions and efforts for the other forward command controllers: the errors name what they are.
+    with pytest.raises(VelkinError, match="^effort command: expected 4 values, got 3"):
+        multiarray_to_velocities(msg, 4, what="effort command")
+    with pytest.raises(VelkinError, match="^efforts: element 0 is inf"):
+        velocities_to_multiarray([np.inf], what="efforts")

@@ -5,8 +5,9 @@ Jacobian layout (std_msgs/MultiArrayLayout convention, element (i, j) at
 
     dim = [{label: "rows", size: m, stride: m * n}, {label: "cols", size: n, stride: n}]
 
-Joint velocities are sent as ros2_control's forward command controllers
-(JointGroupVelocityController) take them: one value per joint in ``data``, empty layout.
+Joint velocities (positions, efforts) are sent as ros2_control's forward command controllers
+(JointGroupVelocityController, JointGroupPositionController, JointGroupEffortController) take them: one
+value per joint in ``data``, empty layout.
 """
 
 import numpy as np
@@ -64,25 +65,27 @@ def multiarray_to_jacobian(msg):
     return _finite_matrix(data[rows], "jacobian")
 
 
-def velocities_to_multiarray(qdot):
-    """Float64MultiArray with one velocity per joint (chain order) and an empty layout."""
+def velocities_to_multiarray(qdot, what="velocities"):
+    """Float64MultiArray with one velocity (or, ``what``, position or effort) per joint (chain order) and an
+    empty layout."""
     v = np.asarray(qdot, dtype=float)
     if v.ndim != 1 or v.size == 0:
-        raise VelkinError(f"velocities: expected a non-empty 1-D vector, got shape {v.shape}")
+        raise VelkinError(f"{what}: expected a non-empty 1-D vector, got shape {v.shape}")
     bad = ~np.isfinite(v)
     if bad.any():
         k = int(np.argmax(bad))
-        raise VelkinError(f"velocities: element {k} is {v[k]}")
+        raise VelkinError(f"{what}: element {k} is {v[k]}")
     return Float64MultiArray(data=v.tolist())
 
 
-def multiarray_to_velocities(msg, n):
-    """The n joint velocities in ``msg.data`` (any other length or a non-finite value raises)."""
+def multiarray_to_velocities(msg, n, what="velocities"):
+    """The n joint velocities (or, ``what``, positions or efforts) in ``msg.data`` (any other length or a
+    non-finite value raises)."""
     v = np.asarray(msg.data, dtype=float)
     if v.shape != (n,):
-        raise VelkinError(f"velocities: expected {n} values, got {len(v)}")
+        raise VelkinError(f"{what}: expected {n} values, got {len(v)}")
     bad = ~np.isfinite(v)
     if bad.any():
         k = int(np.argmax(bad))
-        raise VelkinError(f"velocities: element {k} is {v[k]}")
+        raise VelkinError(f"{what}: element {k} is {v[k]}")
     return v
