@@ -1,5 +1,6 @@
 """velkin_core is a pure library: numpy, numba (its compiled kernels) and PyYAML (DH files) only, no ROS
-anywhere in it; Pinocchio, the test and benchmark oracle, is imported by none of the three packages."""
+anywhere in it; Pinocchio, the test and benchmark oracle, is imported by none of the three packages; MuJoCo by
+none but the simulator's model module (velkin_nodes/sim_model.py)."""
 
 import ast
 import pathlib
@@ -33,19 +34,34 @@ def test_every_module_imports_only_numpy_numba_yaml_and_the_standard_library():
     assert not offenders, offenders
 
 
-def test_importing_velkin_core_loads_no_ros_and_no_plotting():
-    code = (
-        "import sys, velkin_core, velkin_core.urdf, velkin_core.recording;"
-        "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_parser', 'sensor_msgs', 'matplotlib')];"
-        "print(bad); sys.exit(1 if bad else 0)"
-    )
+def loaded_after(imports, roots):
+    """The modules under ``roots`` a fresh interpreter has loaded after ``import <imports>`` (the import line)."""
+    code = f"import sys, {imports}; print(sorted(m for m in sys.modules if m.split('.')[0] in {tuple(roots)!r}))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout.strip()
+
+
+def importers(roots):
+    """The modules of the three packages (as package/module.py) that import any of ``roots``."""
+    packages = [pathlib.Path(m.__file__).parent for m in (velkin_core, velkin_msgs_adapters, velkin_nodes)]
+    return {str(p.relative_to(package.parent)) for package in packages for p in package.rglob("*.py")
+            if set(roots) & set(imported_roots(p))}
+
+
+def test_importing_velkin_core_loads_no_ros_and_no_plotting():
+    assert loaded_after("velkin_core, velkin_core.urdf, velkin_core.recording",
+                        ("rclpy", "rosidl_parser", "sensor_msgs", "matplotlib")) == "[]"
 
 
 def test_no_package_imports_the_pinocchio_oracle():
-    packages = [pathlib.Path(m.__file__).parent for m in (velkin_core, velkin_msgs_adapters, velkin_nodes)]
-    offenders = {
-        str(p) for package in packages for p in package.rglob("*.py") if {"pinocchio", "pin"} & set(imported_roots(p))
-    }
-    assert not offenders, offenders
+    assert not importers({"pinocchio", "pin"})
+
+
+def test_only_the_simulator_imports_mujoco():
+    assert importers({"mujoco"}) == {"velkin_nodes/sim_model.py"}
+
+
+def test_importing_the_nodes_and_the_command_line_loads_no_mujoco():
+    assert loaded_after("velkin_nodes.cli, velkin_nodes.twist_resolver, velkin_nodes.wrench_to_torque, velkin_nodes.demo",
+                        ("mujoco",)) == "[]"
