@@ -19,7 +19,7 @@ from std_msgs.msg import Float64
 WORKSPACE_SRC = Path(__file__).resolve().parents[1] / 'ros2_ws' / 'src'
 PACKAGES = ['velkin_core', 'velkin_msgs_adapters', 'velkin_nodes']
 NODE_SCRIPTS = ['velkin', 'jacobian_server', 'twist_resolver', 'wrench_to_torque',
-                'trajectory_generator', 'bag_recorder']
+                'trajectory_generator', 'bag_recorder', 'sim_arm']
 
 
 @pytest.fixture(scope='module')

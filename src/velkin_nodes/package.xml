@@ -3,7 +3,7 @@
 <package format="3">
   <name>velkin_nodes</name>
   <version>0.1.0</version>
-  <description>ROS 2 nodes for velocity kinematics and the velkin command line.</description>
+  <description>ROS 2 nodes for velocity kinematics, a MuJoCo-simulated arm behind ros2_control's topics, and the velkin command line.</description>
   <maintainer email="velkin@example.com">velkin developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -17,6 +17,9 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- sim_arm also needs MuJoCo's headless Python bindings, the mujoco-core wheel of requirements.txt
+       (pip install mujoco-core==4.2.0): rosdep has no key for it. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='velkin developers',
     maintainer_email='velkin@example.com',
-    description='ROS 2 nodes for velocity kinematics and the velkin command line.',
+    description="ROS 2 nodes for velocity kinematics, a MuJoCo-simulated arm behind ros2_control's topics, and the velkin command line.",
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -24,6 +24,7 @@ setup(
             'wrench_to_torque = velkin_nodes.wrench_to_torque:main',
             'trajectory_generator = velkin_nodes.trajectory_generator:main',
             'bag_recorder = velkin_nodes.bag_recorder:main',
+            'sim_arm = velkin_nodes.sim_arm:main',
         ],
     },
 )

@@ -9,7 +9,9 @@ the nodes would see them un-namespaced ("/joint_states"); ``topic()`` maps them 
 import itertools
 import os
 import time
+from dataclasses import dataclass, field
 
+import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -46,9 +48,11 @@ class Harness:
             args += ["-r", f"{name}:={self.topic(name)}"]
         return args
 
-    def start(self, node_class, name=None, **params):
+    def start(self, node_class, name=None, remap=None, **params):
+        """A node of node_class in the test's namespace with these parameters; remap: {from: to} topic names."""
+        extra = [a for old, new in (remap or {}).items() for a in ("-r", f"{old}:={new}")]
         kwargs = {"context": self.context, "parameter_overrides": [Parameter(k, value=v) for k, v in params.items()],
-                  "namespace": self.ns, "cli_args": ["--ros-args", *self.ros_args()[2:]]}
+                  "namespace": self.ns, "cli_args": ["--ros-args", *self.ros_args()[2:], *extra]}
         if name:
             kwargs["node_name"] = name
         node = node_class(**kwargs)
@@ -116,3 +120,85 @@ def harness(ros_context):
     h = Harness(ros_context)
     yield h
     h.close()
+
+
+# ---------------------------------------------------------------------- sim_arm in a Harness
+
+UR5E_Q0 = [0.0, -1.2, 1.5, -0.5, 1.2, 0.0]
+# A wall-clock limit for hangs only: every wait of SimRun is for a condition in simulated time, which a loaded machine
+# slows down (the simulation falls behind) but never stops.
+SIM_HANG = 120.0
+
+
+@dataclass
+class States:
+    """joint_states as they arrive: stamps (simulated seconds), positions, velocities, efforts."""
+
+    messages: list = field(default_factory=list)
+
+    def __call__(self, msg):
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.messages.append((stamp, np.array(msg.position), np.array(msg.velocity), np.array(msg.effort)))
+
+    def arrays(self, since=-np.inf, until=np.inf):
+        """(stamps, positions, velocities, efforts) of the messages stamped in [since, until]."""
+        rows = [m for m in self.messages if since <= m[0] <= until]
+        return tuple(np.array([r[k] for r in rows]) for k in range(4))
+
+
+class SimRun:
+    """sim_arm nodes in a Harness: start one, wait in simulated time."""
+
+    q0 = UR5E_Q0
+
+    def __init__(self, harness):
+        self.harness = harness
+
+    def start(self, **params):
+        """sim_arm on the UR5e at q0 (use_sim_time: stamps in simulated time, /clock inside the test's namespace) and
+        a recorder of its joint_states, once the first one is in."""
+        from sensor_msgs.msg import JointState
+        from velkin_nodes.sim_arm import SimArm
+
+        h = self.harness
+        params = {"robot": "ur5e", "initial_positions": UR5E_Q0, "use_sim_time": True, **params}
+        sim = h.start(SimArm, remap={"/clock": h.topic("/clock")}, **params)
+        states = States()
+        h.probe.create_subscription(JointState, h.topic("/joint_states"), states, 1000)
+        assert h.spin_until(lambda: states.messages, SIM_HANG), "no joint_states from sim_arm"
+        return sim, states
+
+    def spin(self, sim, seconds, until=None, each=None, period=0.01):
+        """Spin until the simulation has advanced by ``seconds`` (or until ``until()``), calling ``each()`` (a
+        command to stream) every ``period`` of wall-clock time; returns the simulated time reached."""
+        end = sim.sim.time + seconds
+        deadline = time.monotonic() + SIM_HANG
+        due = 0.0
+        while sim.sim.time < end and not (until is not None and until()):
+            now = time.monotonic()
+            assert now < deadline, f"the simulation did not advance {seconds} s within {SIM_HANG} s"
+            if each is not None and now >= due:
+                each()
+                due = now + period
+            self.harness.executor.spin_once(timeout_sec=0.002)
+        return sim.sim.time
+
+
+@pytest.fixture
+def sim_run(harness):
+    return SimRun(harness)
+
+
+@pytest.fixture
+def ur5e_without_wrist_3_limits(tmp_path):
+    """tmp_path/ur5e_without_wrist_3_limits.urdf: ur5e.urdf with wrist_3_joint's <limit> without lower/upper,
+    [0, 0] to velkin (the URDF specification), unlimited to MuJoCo's URDF compiler: a model the two disagree on."""
+    from pathlib import Path
+
+    import velkin_core
+
+    text = (Path(velkin_core.__file__).parent / "robots" / "ur5e.urdf").read_text()
+    head, _, tail = text.rpartition('lower="-6.283185307179586" upper="6.283185307179586" velocity="3.141592653589793" effort="28"')
+    path = tmp_path / "ur5e_without_wrist_3_limits.urdf"
+    path.write_text(head + 'velocity="3.141592653589793" effort="28"' + tail)
+    return path

@@ -56,6 +56,16 @@ REFUSED = [
     ("trajectory_generator", [*UR5E, "-p", "rate:=[1,2]"], "rate", ["[1, 2]", "a number"]),
     ("bag_recorder", ["-p", "max_bag_size:=1.5"], "max_bag_size", ["1.5", "an integer"]),
     ("bag_recorder", ["-p", "compression:=gzip"], "compression", ["'gzip'", "zstd"]),
+    ("sim_arm", [*UR5E, "-p", "command_interface:=torque"], "command_interface", ["'torque'", "['velocity', 'position', 'effort', 'trajectory']"]),
+    ("sim_arm", [*UR5E, "-p", "servo_bandwidth:=100.0"], "physics_rate", ["servo_bandwidth 100.0 Hz needs physics_rate >= 2000"]),
+    ("sim_arm", [*UR5E, "-p", "initial_positions:=[0.0,1.0]"], "initial_positions", ["[0.0, 1.0]", "expected 6 values"]),
+    ("sim_arm", [*UR5E, "-p", "initial_positions:=[0,0,0,0,0,7]"], "initial_positions", ["'wrist_3_joint' at 7.0 is beyond its limits"]),
+    ("sim_arm", [*UR5E, "-p", "p_gains:=[1.0,-1.0,1.0,1.0,1.0,1.0]"], "p_gains", [">= 0"]),
+    ("sim_arm", [*UR5E, "-p", "gravity:=[0.0,9.81]"], "gravity", ["3 values"]),
+    # Models that cannot be simulated: without inertia; one MuJoCo's URDF compiler reads otherwise than velkin.
+    ("sim_arm", ["-p", "robot:=elbow"], "robot", ["'elbow'", "cannot simulate the robot", "no inertial parameters"]),
+    ("sim_arm", ["-p", "robot:=ur5e_without_wrist_3_limits.urdf"], "robot",  # the fixture's file, in the cwd
+     ["cannot simulate the robot", "disagree: joint 'wrist_3_joint': position limits [0, 0] in velkin's model, none in MuJoCo's"]),
 ]
 
 # (node, parameters file body, parameter named, text the message must contain)
@@ -100,7 +110,7 @@ def assert_refused(result, node, name, texts):
         assert text in lines[0], (text, lines[0])
 
 
-def test_refused_at_start_one_line_exit_2(tmp_path, ros_domain_id):
+def test_refused_at_start_one_line_exit_2(tmp_path, ros_domain_id, ur5e_without_wrist_3_limits):
     results = run_all([(node, args) for node, args, _, _ in REFUSED], tmp_path, ros_domain_id)
     failures = []
     for (node, args, name, texts), result in zip(REFUSED, results):

@@ -13,9 +13,8 @@ of a URDF chain cut short, mimic joints) are removed and their bodies fixed wher
 left out, one log line); contacts are off: the simulator is the arm's joint-space dynamics (mass, gravity,
 limits, damping), and geometry never acts.
 
-Each chain joint has a MuJoCo actuator (gain 1, affine bias, force limited to the URDF effort limit): the joint
-servo of ``sim_control`` writes its PD gains into the bias, so that MuJoCo's implicit integrator takes the
-damping implicitly. Frames: MuJoCo's world holds the velkin base frame at the base body's pose; every quantity
+Each chain joint has a MuJoCo actuator (an integrator activation ranging over the position limits, a gain, an
+affine bias, its force limited to the URDF effort limit): the joint servo of ``sim_control`` sets them. Frames: MuJoCo's world holds the velkin base frame at the base body's pose; every quantity
 this module returns is in velkin's base frame (and gravity is given in it).
 """
 
@@ -62,15 +61,18 @@ class SimModel:
                 raise VelkinError(f"MuJoCo's model of {robot.name!r} has no body {link!r} (a link of velkin's chain)")
             self._add_site(body, f"velkin/{link}", self._link_offset(k))
         self._add_site(spec.body(links[-1]), "velkin/tool", self._link_offset(robot.n) @ robot.tool)
-        for name in robot.joint_names:
+        for name in robot.joint_names:  # the joint servo's actuators (sim_control): integrator activation, gain, bias
             joint = spec.joint(name)
             act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                                    gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE)
-            act.gainprm[0] = 1.0
+                                    dyntype=mujoco.mjtDyn.mjDYN_INTEGRATOR, gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                                    biastype=mujoco.mjtBias.mjBIAS_AFFINE)
             lo, hi = joint.actfrcrange
             if joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE or (hi > lo and joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_AUTO):
                 act.forcelimited, act.forcerange = mujoco.mjtLimited.mjLIMITED_TRUE, [lo, hi]
             joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE  # the actuator limits its own force
+            k = robot.joint_names.index(name)
+            if math.isfinite(robot.lower[k]) and math.isfinite(robot.upper[k]) and robot.upper[k] > robot.lower[k]:
+                act.actlimited, act.actrange = mujoco.mjtLimited.mjLIMITED_TRUE, [robot.lower[k], robot.upper[k]]
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
         spec.option.timestep = 1.0 / physics_rate
@@ -216,21 +218,22 @@ class SimModel:
     def forward(self):
         mujoco.mj_forward(self.model, self.data)
 
-    def step(self):
-        mujoco.mj_step(self.model, self.data)
+    def step(self, steps=1):
+        mujoco.mj_step(self.model, self.data, steps)
 
     def diverged(self):
         """True when MuJoCo has met a non-finite or huge acceleration since the last reset (it then resets itself)."""
         return self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not np.isfinite(self.data.qpos).all()
 
     def snapshot(self):
-        return self.data.time, self.data.qpos.copy(), self.data.qvel.copy(), self.data.qfrc_applied.copy(), self.data.ctrl.copy()
+        d = self.data
+        return d.time, d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.qfrc_applied.copy(), d.ctrl.copy()
 
     def restore(self, state):
-        t, q, qd, applied, ctrl = state
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.time, self.data.qpos[:], self.data.qvel[:], self.data.qfrc_applied[:], self.data.ctrl[:] = t, q, qd, applied, ctrl
-        mujoco.mj_forward(self.model, self.data)
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.time, d.qpos[:], d.qvel[:], d.act[:], d.qfrc_applied[:], d.ctrl[:] = state
+        mujoco.mj_forward(self.model, d)
 
     def apply_wrench(self, wrench, frame, q):
         """Hold the external wrench [f; n] (N, N m; what the environment exerts on the arm) in the axes of the chain
