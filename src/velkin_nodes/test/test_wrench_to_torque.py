@@ -162,3 +162,25 @@ def test_gravity_counts_the_fingers_where_joint_states_put_them(harness, rig):
     jpub.publish(msg)
     assert harness.spin_until(lambda: len(efforts) >= 2, 5.0)
     np.testing.assert_allclose(efforts[-1].effort, gravity_torques(opened, q), atol=1e-9)
+
+
+def test_effort_command_carries_the_joint_efforts_for_an_effort_controller(harness, rig):
+    from std_msgs.msg import Float64MultiArray
+
+    node, jpub, wpub, efforts, _ = rig("ur5e", gravity_compensation=True, publish_effort_command=True)
+    commands = harness.record(Float64MultiArray, "/wrench_to_torque/effort_command")
+    assert harness.spin_until(lambda: node.pub_command.get_subscription_count(), 5.0)
+    jpub.publish(js(UR5E, Q_UR))
+    assert harness.spin_until(lambda: commands and efforts, 5.0)
+    np.testing.assert_allclose(commands[-1].data, gravity_torques(UR5E, Q_UR), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(commands[-1].data, efforts[-1].effort)  # the same efforts, chain order
+    F = np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
+    wpub.publish(array_to_wrench_stamped(F, "tool0"))
+    assert harness.spin_until(lambda: len(commands) >= 2, 5.0)
+    expected = jacobian(UR5E, Q_UR, frame="tool").T @ F + gravity_torques(UR5E, Q_UR)
+    np.testing.assert_allclose(commands[-1].data, expected, rtol=0, atol=1e-12)
+
+
+def test_effort_command_is_off_by_default(harness, rig):
+    node, *_ = rig("ur5e")
+    assert node.pub_command is None and node.p.publish_effort_command is False

@@ -8,7 +8,9 @@ leading "/"; empty = the base link) and
 published for each wrench, and for each joint_states message when gravity compensation is on (a wrench older
 than ``wrench_timeout`` then counts as zero). Bodies off the chain (a gripper's fingers) weigh at the positions
 joint_states gives for their joints (``Robot.branch_joint_names``), else at zero. When joint_states carry efforts, ``~/estimated_wrench``
-(WrenchStamped in the tool frame) is F = J^-T (tau - g(q)), damped near singularities.
+(WrenchStamped in the tool frame) is F = J^-T (tau - g(q)), damped near singularities. With
+``publish_effort_command`` the same efforts also go out on ``~/effort_command`` (std_msgs/Float64MultiArray, chain
+order) for ros2_control's JointGroupEffortController: ``-r ~/effort_command:=/forward_effort_controller/commands``.
 """
 
 import time
@@ -16,9 +18,11 @@ import time
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from velkin_core.errors import VelkinError
 from velkin_core import statics
+from velkin_msgs_adapters.arrays import velocities_to_multiarray
 from velkin_msgs_adapters.geometry import array_to_wrench_stamped, wrench_stamped_to_array
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 
@@ -44,12 +48,16 @@ class WrenchToTorque(VelkinNode):
         self.declare("damping_threshold", 0.05, "sigma_min below which the wrench estimate is damped (adaptive damping)",
                      range=(1e-6, 100.0))
         self.declare("max_damping", 0.05, "damping factor lambda reached at a singularity", range=(0.0, 100.0))
+        self.declare("publish_effort_command", False, "also publish the efforts on ~/effort_command (Float64MultiArray, "
+                     "chain order) for a JointGroupEffortController", read_only=True)
         self.q = None
         self.branch_positions = {}  # positions of the movable joints off the chain, from joint_states
         self.wrench = None  # (F at the tool, tool axes; receipt time)
         self.gravity_workspace = None
         self.pub_efforts = self.create_publisher(JointState, "~/joint_efforts", DEFAULT_QOS)
         self.pub_estimate = self.create_publisher(WrenchStamped, "~/estimated_wrench", DEFAULT_QOS)
+        self.pub_command = (self.create_publisher(Float64MultiArray, "~/effort_command", DEFAULT_QOS)
+                            if self.p.publish_effort_command else None)
         self.create_subscription(WrenchStamped, "~/wrench", self.safe(self.on_wrench), DEFAULT_QOS)
         self.create_subscription(JointState, "joint_states", self.safe(self.on_joint_state), DEFAULT_QOS)
         self.start_model()
@@ -144,6 +152,8 @@ class WrenchToTorque(VelkinNode):
             return
         self.pub_efforts.publish(arrays_to_joint_state(self.robot.joint_names, q, effort=tau, stamp=stamp))
         self.counters["efforts_published"] += 1
+        if self.pub_command is not None and self.pub_command.get_subscription_count():
+            self.pub_command.publish(velocities_to_multiarray(tau, what="efforts"))
 
     def on_joint_state(self, msg):
         state = self.read_joint_state(msg)
