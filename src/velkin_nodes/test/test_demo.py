@@ -1,4 +1,5 @@
-"""velkin demo (what `make demo` runs), shortened: every node, through the wrist singularity, a bag rosbags reads."""
+"""velkin demo (what `make demo` runs), shortened: every node on the simulated arm, through the wrist singularity, a
+bag rosbags reads."""
 import os
 
 import numpy as np
@@ -24,10 +25,16 @@ def test_demo_runs_and_records(tmp_path, ros_domain_id):
     assert s.setpoints > 10 and s.plan_duration > 0
     assert s.efforts and s.efforts_under_wrench
     assert not np.allclose(s.efforts[-1], s.efforts_under_wrench[-1])
+    # The physical arm: it achieved the commanded tool twists, and the tool pushed back by the wrench feels it.
+    assert s.simulated and len(s.tracking) > 50
+    assert np.median([np.linalg.norm(a - c) / np.linalg.norm(c) for c, a in s.tracking]) < 0.05
+    assert s.estimates and np.abs(s.estimates[-1] - np.array(demo.WRENCH)).max() < 1.0
+    assert "tool twist, commanded vs achieved (the simulated arm" in text
     # Every node's output is in the bag, and the bag opens in rosbags with the same counts.
     for topic in ["/joint_states", "/twist_resolver/joint_command", "/twist_resolver/twist_cmd", "/jacobian_server/jacobian",
-                  "/jacobian_server/singularity", "/wrench_to_torque/joint_efforts", "/trajectory_generator/joint_trajectory",
-                  "/robot_description"]:
+                  "/jacobian_server/singularity", "/wrench_to_torque/joint_efforts", "/robot_description",
+                  "/forward_velocity_controller/commands", "/joint_trajectory_controller/joint_trajectory",
+                  "/sim_arm/external_wrench"]:
         assert topics.get(ns + topic, 0) > 0, topic
     with Reader(output) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
