@@ -106,13 +106,13 @@ class JointServo:
 
     def command_velocity(self, v):
         """Joint velocities (chain order), clipped to the velocity limits; returns whether any was clipped."""
-        clipped = np.clip(v, -self.velocity_limits, self.velocity_limits)
+        clipped = np.minimum(np.maximum(v, -self.velocity_limits), self.velocity_limits)  # ufuncs: np.clip costs ~4x
         if self.mode == EFFORT:
             self.hold()
         self.trajectory = None
         self.velocity = clipped
         self._engage()
-        return bool(np.any(clipped != v))
+        return bool((clipped != v).any())
 
     def command_position(self, q):
         """Joint positions to servo to, clipped into the position limits; returns whether any was clipped."""
@@ -161,15 +161,18 @@ class JointServo:
             self.v_ref = 0.5 * (v0 + v1) if t[1] < plan.duration else np.zeros_like(v0)  # after the last point: hold it
         elif self.velocity is not None:
             np.minimum(np.maximum(act, q - self._max_error), q + self._max_error, out=act)
-            blocked = ((act >= self.upper) & (self.velocity > 0)) | ((act <= self.lower) & (self.velocity < 0))
-            self.v_ref = np.where(blocked, 0.0, self.velocity)  # no push past a limit
+            self.v_ref = self.velocity
+            if ((act >= self.upper) | (act <= self.lower)).any():  # no push past a limit
+                blocked = ((act >= self.upper) & (self.velocity > 0)) | ((act <= self.lower) & (self.velocity < 0))
+                self.v_ref = np.where(blocked, 0.0, self.velocity)
             self._ctrl[:] = self.v_ref
         else:
             self._ctrl[:] = 0.0
         self._bias[:, 0] = self.kd * self.v_ref + self.integral
         sim.step(steps)
-        free = np.abs(sim.effort) < self.limits  # integrate only while not saturated
-        self.integral = np.clip(self.integral + np.where(free, self.ki * span * (act - q), 0.0), -self.limits, self.limits)
+        # The integral, only while not saturated, within the effort limits (ufuncs: a tick costs a few us beside MuJoCo's).
+        gain = (np.abs(sim.effort) < self.limits) * (self.ki * span)
+        self.integral = np.minimum(np.maximum(self.integral + gain * (act - q), -self.limits), self.limits)
 
     def saturated(self):
         """Joints whose actuator is at its effort limit now (bool, chain order)."""

@@ -75,7 +75,7 @@ class SimModel:
                 act.actlimited, act.actrange = mujoco.mjtLimited.mjLIMITED_TRUE, [robot.lower[k], robot.upper[k]]
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-        spec.option.timestep = 1.0 / physics_rate
+        spec.option.timestep = self.dt = 1.0 / physics_rate
         try:
             self.model = spec.compile()
         except ValueError as e:
@@ -198,11 +198,8 @@ class SimModel:
         self.model.opt.gravity[:] = self.base_pose[:3, :3] @ np.asarray(gravity, dtype=float)
 
     def set_rate(self, physics_rate):
-        self.model.opt.timestep = 1.0 / physics_rate
-
-    @property
-    def dt(self):
-        return float(self.model.opt.timestep)
+        """The time step, 1 / physics_rate (s); ``dt`` holds it (reading it from MuJoCo's options costs ~10 us)."""
+        self.model.opt.timestep = self.dt = 1.0 / physics_rate
 
     @property
     def time(self):
