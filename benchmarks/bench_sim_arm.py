@@ -14,7 +14,7 @@
 Each figure is the median of --repeat blocks (default 3) in one run; the latency percentiles are over each block's
 --trials (default 40). Not a timed test: `make bench` runs it.
 
-Usage: bench_sim_arm.py [--steps N] [--trials N] [--repeat K]
+Usage: bench_sim_arm.py [--quick] [--steps N] [--trials N] [--repeat K]
 """
 
 import argparse
@@ -123,7 +123,10 @@ def main():
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--trials", type=int, default=40)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--quick", action="store_true", help="a smoke run: 2,000 steps, 6 twists, one block")
     args = parser.parse_args()
+    if args.quick:
+        args.steps, args.trials, args.repeat = 2000, 6, 1
 
     costs = np.array([step_costs(args.steps) for _ in range(args.repeat)])
     bare, arm = np.median(costs, axis=0)
