@@ -23,12 +23,11 @@ from std_msgs.msg import Float64MultiArray
 from velkin_core.errors import VelkinError
 from velkin_core import statics
 from velkin_msgs_adapters.arrays import velocities_to_multiarray
-from velkin_msgs_adapters.geometry import array_to_wrench_stamped, wrench_stamped_to_array
+from velkin_msgs_adapters.geometry import array_to_wrench_stamped
 from velkin_msgs_adapters.joint_state import arrays_to_joint_state
 
 from .node.base import VelkinNode
 from .node.executable import run_node
-from .node.input_accounting import frame_name
 from .node.qos import DEFAULT_QOS
 
 
@@ -105,16 +104,10 @@ class WrenchToTorque(VelkinNode):
             }
 
     def on_wrench(self, msg):
-        if self.robot is None:
-            self.drop("no_model", "wrench before the robot model is known")
+        wrench = self.read_wrench(msg)
+        if wrench is None:
             return
-        try:
-            F, frame_id = wrench_stamped_to_array(msg)
-            source = frame_name(frame_id) or self.robot.base
-            self.robot.frame(source)  # unknown frame_id -> VelkinError naming the known ones
-        except VelkinError as e:
-            self.drop("bad_wrench", str(e))
-            return
+        F, source = wrench
         if self.q is None:
             self.drop("no_joint_states", "wrench before any joint_states: the configuration is unknown")
             return

@@ -1,4 +1,4 @@
-"""Malformed-input accounting: what a node gets from ``drop()``, ``safe()``, ``read_joint_state()``, ``frame_name()``,
+"""Malformed-input accounting: what a node gets from ``drop()``, ``safe()``, ``read_joint_state()``, ``read_wrench()``, ``frame_name()``,
 ``self.counters`` / ``self.drops`` and its input status on ``/diagnostics``.
 
 Malformed input (NaN, wrong lengths, missing or unknown joints, unknown frame_id) goes through ``drop()``:
@@ -11,6 +11,8 @@ from collections import Counter
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from velkin_core.errors import VelkinError
 
 from .qos import DEFAULT_QOS
 
@@ -97,6 +99,24 @@ class InputAccounting:
                 self.drop("non_finite", f"JointState {what} contains NaN/inf")
                 return None
         return q, qd, tau
+
+    def read_wrench(self, msg):
+        """(F, frame) of a WrenchStamped: F = [f; n] in the axes of ``frame``, a frame of the chain (its frame_id
+        without tf2's leading "/"; "" = the base link), or None (dropped, counted) before a model, when malformed or
+        in an unknown frame."""
+        if self.robot is None:
+            self.drop("no_model", "wrench before the robot model is known")
+            return None
+        from velkin_msgs_adapters.geometry import wrench_stamped_to_array
+
+        try:
+            F, frame_id = wrench_stamped_to_array(msg)
+            frame = frame_name(frame_id) or self.robot.base
+            self.robot.frame(frame)  # unknown frame_id -> VelkinError naming the known ones
+        except VelkinError as e:
+            self.drop("bad_wrench", str(e))
+            return None
+        return F, frame
 
     # ------------------------------------------------------------------ the report on /diagnostics
 
