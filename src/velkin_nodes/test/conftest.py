@@ -126,8 +126,8 @@ def harness(ros_context):
 
 UR5E_Q0 = [0.0, -1.2, 1.5, -0.5, 1.2, 0.0]
 # A wall-clock limit for hangs only: every wait of SimRun is for a condition in simulated time, which a loaded machine
-# slows down (the simulation falls behind) but never stops.
-SIM_HANG = 120.0
+# slows down (the simulation falls behind) but never stops; seconds of simulated time may take long at a low rate.
+SIM_HANG = 2 * HANG_LIMIT
 
 
 @dataclass

@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -22,7 +21,7 @@ from velkin_core.kinematics import jacobian
 from velkin_core.loader import load_robot
 from velkin_msgs_adapters.geometry import array_to_wrench_stamped
 from velkin_msgs_adapters.time import seconds_to_duration
-from velkin_nodes.node_common import ROBOT_DESCRIPTION_QOS
+from velkin_nodes.node.qos import ROBOT_DESCRIPTION_QOS
 
 
 UR5E = load_robot("ur5e")
@@ -59,9 +58,10 @@ def test_velocity_commands_move_the_arm_and_a_stale_one_holds(harness, sim_run):
     end = sim_run.spin(sim, 0.5, each=lambda: pub.publish(Float64MultiArray(data=v.tolist())))
     t, Q, V, E = states.arrays(since=end - 0.2, until=end)
     np.testing.assert_allclose(V, np.broadcast_to(v, V.shape), rtol=0, atol=0.01 * np.abs(v).max())
+    assert sim.command_live()  # a new URDF on /robot_description would wait
     stopped = sim_run.spin(sim, 0.4)  # no command: after command_timeout the arm holds
     t, Q, V, E = states.arrays(since=stopped - 0.1)
-    assert sim.counters["timeouts"] == 1 and np.abs(V).max() < 1e-3
+    assert sim.counters["timeouts"] == 1 and np.abs(V).max() < 1e-3 and not sim.command_live()
     assert np.abs(Q[-1] - Q[0]).max() < 1e-4
     # A velocity beyond a joint's limit is clipped to it.
     fast = np.array([10.0, 0, 0, 0, 0, 0])

@@ -41,11 +41,13 @@ from trajectory_msgs.msg import JointTrajectory
 from velkin_core.errors import VelkinError
 from velkin_msgs_adapters.arrays import multiarray_to_velocities
 from velkin_msgs_adapters.diagnostics import diagnostic_status
-from velkin_msgs_adapters.geometry import wrench_stamped_to_array
 from velkin_msgs_adapters.time import NS_PER_S, time_to_ns
 from velkin_msgs_adapters.trajectory import joint_trajectory_to_samples
 
-from .node_common import DEFAULT_QOS, ParameterError, VelkinNode, frame_name, run_node
+from .node.base import VelkinNode
+from .node.executable import run_node
+from .node.parameters import ParameterError
+from .node.qos import DEFAULT_QOS
 from .sim_control import JointServo, servo_gains
 from .sim_model import SimModel, check_configurations, disagreement, mujoco_version
 
@@ -63,9 +65,6 @@ STABLE_STEPS = 20.0  # physics_rate >= this x servo_bandwidth (w dt <= 0.31: the
 class SimArm(VelkinNode):
     NODE_NAME = "sim_arm"
     KERNELS = ("kinematics",)
-    # With use_sim_time, rclpy's Node.__init__ subscribes to /clock (through VelkinNode.create_subscription) before
-    # VelkinNode.__init__ has run: that subscription needs no kernels. (VelkinNode sets its own flag afterwards.)
-    _kernels_warm = True
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -94,7 +93,7 @@ class SimArm(VelkinNode):
              apply=lambda g: self.sim and self.sim.set_gravity(g))
         self.sim_time_mode = bool(self.get_parameter("use_sim_time").value)
         self.sim = self.servo = None
-        self._candidate = None  # (robot, SimModel) built while the robot was checked
+        self._candidates = {}  # id(robot) -> (robot, SimModel) built while the robot was checked (the newest two)
         self._topic_urdf = None
         self.command_sub = None
         self.command_time = None  # simulated time of the last streamed command
@@ -201,10 +200,10 @@ class SimArm(VelkinNode):
         cannot be simulated is refused like a value no parameter fits: at start the node stops (one line naming the
         parameter the model came from), later the current model is kept."""
         failed = super()._check_with_model(robot)
-        if failed:
+        if failed or id(robot) in self._candidates:  # checked again (a deferred update): built from its own URDF
             return failed
         try:
-            self._candidate = (robot, self._build(robot))
+            self._candidates = {**dict(list(self._candidates.items())[-1:]), id(robot): (robot, self._build(robot))}
         except VelkinError as e:
             name = "robot" if self.param_value("robot") and not self.param_value("robot_description") else "robot_description"
             if not self._starting:
@@ -218,7 +217,7 @@ class SimArm(VelkinNode):
         super()._on_robot_description(msg)
 
     def on_robot(self, robot):
-        candidate, self._candidate = self._candidate, None
+        candidate = self._candidates.pop(id(robot), None)
         self.sim = sim = candidate[1] if candidate is not None and candidate[0] is robot else self._build(robot)
         q0 = self._initial(robot)
         sim.reset(q0)
@@ -234,6 +233,16 @@ class SimArm(VelkinNode):
             f"simulating {robot.name!r} in MuJoCo {mujoco_version()}: {n} joints at {np.round(q0, 4).tolist()}, physics "
             f"{self.p.physics_rate:g} Hz, {self.p.command_interface} interface on {self.resolve_topic_name(COMMAND_TOPICS[self.p.command_interface])}, "
             f"effort limits {sim.effort_limits.tolist()}")
+
+    def command_live(self):
+        """A command moves the arm: a streamed one not yet stale, or a trajectory before its end (a new URDF on
+        /robot_description, which would rebuild the arm, waits: node.model_source)."""
+        if self.servo is None:
+            return False
+        if self.servo.trajectory is not None:
+            plan, start = self.servo.trajectory
+            return self.sim.time - start < plan.duration
+        return self.command_time is not None
 
     # ------------------------------------------------------------------ inputs
 
@@ -271,17 +280,12 @@ class SimArm(VelkinNode):
                               f"[{robot.lower[j]:.6g}, {robot.upper[j]:.6g}]")
 
     def on_wrench(self, msg):
-        if self.sim is None:
-            self.drop("no_model", "wrench before the robot model is known")
+        wrench = self.read_wrench(msg)
+        if wrench is None:
             return
-        try:
-            F, frame_id = wrench_stamped_to_array(msg)
-            frame = frame_name(frame_id) or self.robot.base
-            self.robot.frame(frame)  # unknown frame_id -> VelkinError naming the known ones
-            if np.abs(F).max() > MAX_COMMAND:
-                raise VelkinError(f"wrench {F.tolist()}: components beyond {MAX_COMMAND:g} N (N m) are refused")
-        except VelkinError as e:
-            self.drop("bad_wrench", str(e))
+        F, frame = wrench
+        if np.abs(F).max() > MAX_COMMAND:
+            self.drop("bad_wrench", f"wrench {F.tolist()}: components beyond {MAX_COMMAND:g} N (N m) are refused")
             return
         self.wrench = (F, frame, self.sim.time)
         self.counters["wrenches"] += 1
