@@ -26,42 +26,13 @@ import numpy as np
 from . import mcap_records as rec
 from .bag_errors import BagError
 from .compression import decompress, decompress_file
+from .mcap_losses import Recovery, Skipped
 from .mcap_records import MAGIC, MESSAGE_FIELDS, RECORD_HEADER, McapFormatError, Op
 
 _MESSAGE_PREFIX = MESSAGE_FIELDS.size  # channel_id, sequence, log_time, publish_time
 _CHUNK_HEAD = rec.CHUNK_FIELDS.size + 4  # fixed fields and the compression string's length
 _NO_FOOTER = "no footer (file truncated or still being written)"
 ZSTD_FILE_SUFFIX = ".mcap.zstd"  # a storage file compressed whole (rosbag2's compression_mode 'file')
-
-
-@dataclass
-class Recovery:
-    """What scanning a file without a usable summary found."""
-
-    file: str
-    reason: str  # why the summary was not used
-    messages: int  # messages in the readable part
-    readable_bytes: int  # the data is readable up to this offset
-    file_bytes: int
-    complete: bool  # the scan reached the Data End record (nothing lost)
-    stopped_by: str  # what ended the scan
-
-    def __str__(self):
-        if self.complete:
-            return f"{self.file}: {self.reason}; scanned {self.messages} messages"
-        return (f"{self.file}: {self.reason}; recovered {self.messages} messages from the first "
-                f"{self.readable_bytes} of {self.file_bytes} bytes (stopped: {self.stopped_by})")
-
-
-@dataclass
-class Skipped:
-    """Messages passed over with skip_errors: where, why and how many (None: unknown)."""
-
-    file: str
-    offset: object
-    topic: object
-    messages: object
-    reason: str
 
 
 @dataclass
