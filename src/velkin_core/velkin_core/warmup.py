@@ -77,8 +77,18 @@ def _warm_resolver(robot, q, Q):
     joint_limit_gradient(q, -ones, ones), task_scaling_factor(ones, q, -ones, ones), max_task_scale(ones, ones, -ones, ones)
 
 
+def _warm_smoothing(robot, q, Q):
+    """The acceleration / jerk limiter of joint velocity commands: its node specialization and the checked entry point."""
+    from .smoothing import compiled_smoother, smooth_velocity
+
+    ones = np.ones(robot.n)
+    compiled_smoother()(q, q, q, q, 0.01, ones, -ones, ones, ones, ones, np.empty((4, robot.n)), np.empty(robot.n))
+    smooth_velocity(q, q, q, q, 0.01, ones, -ones, ones, ones, ones)
+
+
 #: The hot paths by area, as the nodes name the ones they use.
-PARTS = {"kinematics": _warm_kinematics, "dynamics": _warm_dynamics, "singularity": _warm_singularity, "resolver": _warm_resolver}
+PARTS = {"kinematics": _warm_kinematics, "dynamics": _warm_dynamics, "singularity": _warm_singularity, "resolver": _warm_resolver,
+         "smoothing": _warm_smoothing}
 
 
 def main():
