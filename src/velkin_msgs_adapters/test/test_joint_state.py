@@ -73,3 +73,17 @@ def test_building_refuses_nan_and_wrong_lengths():
 def test_effort_only_message():
     m = arrays_to_joint_state(CHAIN, None, effort=[1.0, 2.0, 3.0])
     assert len(m.position) == 0 and list(m.effort) == [1.0, 2.0, 3.0]
+
+
+def test_a_joint_jog_names_any_subset_of_the_chain():
+    from velkin_msgs_adapters.joint_state import joint_jog_to_velocities
+
+    v, named = joint_jog_to_velocities(JointState(name=["c", "a"], velocity=[0.3, -0.1], position=[9.0]), CHAIN)
+    np.testing.assert_array_equal(v, [-0.1, 0.0, 0.3])
+    assert named.tolist() == [2, 0]
+    for m, text in [(JointState(), "name is empty"), (JointState(name=["a"], velocity=[]), "0 values for 1 names"),
+                    (JointState(name=["a", "x"], velocity=[1.0, 2.0]), r"\['x'\] are not on the chain"),
+                    (JointState(name=["a", "a"], velocity=[1.0, 2.0]), "more than once"),
+                    (JointState(name=["b"], velocity=[float("nan")]), "velocity of joint 'b' is nan")]:
+        with pytest.raises(VelkinError, match=text):
+            joint_jog_to_velocities(m, CHAIN)

@@ -58,6 +58,33 @@ def joint_state_to_arrays(msg, joint_names):
     return tuple(out)
 
 
+def joint_jog_to_velocities(msg, joint_names):
+    """(velocity (n,) in ``joint_names`` order, zero for the joints the message does not name; the named chain indices)
+    of a jog: a JointState naming any subset of the chain's joints, with one velocity per name (position and
+    effort are ignored). No names, names off the chain, duplicates, wrong lengths and NaN/inf raise VelkinError."""
+    names = list(msg.name)
+    velocities = msg.velocity
+    if not names:
+        raise VelkinError(f"joint jog: name is empty; expected joints of {list(joint_names)}")
+    if len(velocities) != len(names):
+        raise VelkinError(f"joint jog: velocity has {len(velocities)} values for {len(names)} names {names}")
+    index = {j: i for i, j in enumerate(joint_names)}
+    unknown = [j for j in names if j not in index]
+    if unknown:
+        raise VelkinError(f"joint jog: joint(s) {unknown} are not on the chain {list(joint_names)}")
+    if len(set(names)) != len(names):
+        raise VelkinError(f"joint jog: a joint name appears more than once in {names}")
+    v = np.asarray(velocities, dtype=float)
+    bad = ~np.isfinite(v)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise VelkinError(f"joint jog: velocity of joint {names[k]!r} is {v[k]}")
+    named = np.array([index[j] for j in names], dtype=np.intp)
+    out = np.zeros(len(joint_names))
+    out[named] = v
+    return out, named
+
+
 def _checked(values, field, joint_names):
     v = np.asarray(values, dtype=float)
     if v.shape != (len(joint_names),):
