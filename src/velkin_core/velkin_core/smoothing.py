@@ -32,7 +32,8 @@ Then x is, in this order, the first that fits in every joint's [L, U]:
    which decelerates v along its own direction: all joints end together);
 3. t clipped into [L, U] per joint (the limits conflict, e.g. a jerk limit cannot follow a reversal in one period).
 
-With no limit that binds, x = t exactly. The bounds and the choice follow the acceleration-limited smoothing that
+With no limit that binds, x = t exactly. The braking curve of bound 1 is the acceleration-limited one also when a
+jerk limit is set: close to a position limit the jerk bound can yield to it (the acceleration bound does not). The bounds and the choice follow the acceleration-limited smoothing that
 MoveIt Servo applies (keep the displacement along the command where the acceleration limits allow it; facts, not its
 code); the ramp formulas are the arithmetic series above.
 """
