@@ -40,6 +40,12 @@ REFUSED = [
     ("twist_resolver", [*UR5E, "-p", "task:=[vx,foo]"], "task", ["foo"]),
     ("twist_resolver", [*UR5E, "-p", "damping:=-1"], "damping", ["'-1'", "number >= 0"]),
     ("twist_resolver", [*UR5E, "-p", "unstamped_frame:=nowhere"], "unstamped_frame", ["'nowhere'", "not a frame"]),
+    ("twist_resolver", [*UR5E, "-p", "max_joint_acceleration:=[1.0,2.0]"], "max_joint_acceleration",
+     ["[1.0, 2.0]", "expected 1 value or 6 values"]),
+    ("twist_resolver", [*UR5E, "-p", "max_joint_acceleration:=[-1.0]"], "max_joint_acceleration", ["[-1.0]", "must be > 0"]),
+    ("twist_resolver", [*UR5E, "-p", "max_joint_jerk:=abc"], "max_joint_jerk", ["'abc'", "a list of numbers"]),
+    ("twist_resolver", [*UR5E, "-p", "pose_linear_gain:=0"], "pose_linear_gain", ["0.0", "out of range", "[0.01, 1000.0]"]),
+    ("twist_resolver", [*UR5E, "-p", "pose_angular_tolerance:=abc"], "pose_angular_tolerance", ["'abc'", "a number in [1e-06, 3.2]"]),
     ("twist_resolver", ["-p", "robot:=ur6"], "robot", ["'ur6'", "not a built-in robot"]),
     ("jacobian_server", [*UR5E, "-p", "tip_link:=nowhere"], "robot", ["tip_link='nowhere'", "nowhere"]),
     ("jacobian_server", [*UR5E, "-p", "frame:=world"], "frame", ["'world'", "['base', 'tool', 'space']"]),
@@ -78,6 +84,7 @@ REFUSED_FROM_FILE = [
     ("wrench_to_torque", "robot: elbow\n    gravity_compensation: true", "gravity_compensation", ["inertial"]),
     ("trajectory_generator", "robot: ur5e\n    profile: jerk_limited\n    max_jerk: 0.0", "max_jerk", ["0.0", "out of range"]),
     ("twist_resolver", "robot: ur5e\n    integrate: true\n    initial_positions: [0, 1]", "initial_positions", ["expected 6 values"]),
+    ("twist_resolver", "robot: ur5e\n    max_joint_jerk: [0.0]", "max_joint_jerk", ["[0.0]", "must be > 0"]),
 ]
 
 

@@ -1,9 +1,12 @@
-"""twist_resolver: commanded tool twists -> joint velocity commands, safe to point at a real arm.
+"""twist_resolver: commanded tool twists, target poses and joint jogs -> joint velocity commands, safe to point at a real arm.
 
 Sub ``~/twist_cmd`` (geometry_msgs/TwistStamped; frame_id = any frame of the chain, with or without tf2's
 leading "/", empty = the base link: the
 velocity of the tool origin with components in that frame's axes) and ``~/twist_cmd_unstamped``
-(geometry_msgs/Twist, in ``unstamped_frame``, for teleop_twist_keyboard's /cmd_vel by remapping). Feedback from
+(geometry_msgs/Twist, in ``unstamped_frame``, for teleop_twist_keyboard's /cmd_vel by remapping); ``~/pose_cmd``
+(geometry_msgs/PoseStamped: the tool pose to servo to, in any frame of the chain, converted to the base frame on
+receipt) and ``~/joint_jog`` (sensor_msgs/JointState: names and velocities of any subset of the chain's joints);
+the newest command of any mode wins (velkin_nodes.command_modes). Feedback from
 ``joint_states``, or with ``integrate: true`` the node integrates its own commands (a simulated arm) and
 publishes ``joint_states`` itself.
 
@@ -15,11 +18,17 @@ space; task selection) for the control period dt = 1 / rate, and publishes ``~/j
 trajectory_msgs/JointTrajectory for joint_trajectory_controller), and ``~/status`` (DiagnosticArray).
 
 Safety: ``command_timeout`` is measured on receipt time (a monotonic clock, so sim-time or bogus stamps cannot
-defeat it); after it the command ramps to zero over ``stop_time`` (0: at once). Speeds are capped at
+defeat it), for every mode alike, except that a pose target does not expire while the tool approaches it (its
+timeout counts from the last step that brought the tool closer: one message is a bounded motion that ends at the
+target; a target reached, or one the arm cannot get closer to, expires as a twist does); after it the command
+ramps to zero over ``stop_time`` (0: at once). Speeds are capped at
 ``max_linear_speed`` / ``max_angular_speed`` twice, each time by scaling as a whole (direction kept): the
 commanded twist (of any finite size: velkin_core.speed), and the twist the arm achieves, J q_dot in the command
 frame, since damping and limit redistribution mix angular into linear motion. The last line of defence before
-publishing: a non-finite result becomes zero and |qdot| is clipped to the (scaled) velocity limits.
+publishing: a non-finite result becomes zero and |qdot| is clipped to the (scaled) velocity limits. With
+``max_joint_acceleration`` / ``max_joint_jerk``, what is published changes by at most a dt (and its change by at
+most j dt^2) from one command to the next, stops included, direction kept where the limits allow it, braking at the
+acceleration limit before the position limits (velkin_core.smoothing); unset, q_dot is published as resolved.
 """
 
 import array
@@ -28,28 +37,40 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from velkin_core.errors import VelkinError
+from velkin_core.kinematics import fk
 from velkin_core.resolver import Resolver
 from velkin_core.singularity import ROWS
-from velkin_core.speed import cap_twist
+from velkin_core.speed import cap_twist  # noqa: F401 - re-exported (tests import it from here)
 from velkin_msgs_adapters.arrays import velocities_to_multiarray
 from velkin_msgs_adapters.diagnostics import diagnostic_array, diagnostic_status
-from velkin_msgs_adapters.geometry import twist_stamped_to_array, twist_to_array
+from velkin_msgs_adapters.geometry import pose_stamped_to_matrix, twist_stamped_to_array, twist_to_array
+from velkin_msgs_adapters.joint_state import joint_jog_to_velocities
 from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
+from .command_modes import CommandModes, JointJog, PoseTarget, Smoother
 from .node.base import VelkinNode
 from .node.executable import run_node
 from .node.input_accounting import frame_name
 from .node.qos import DEFAULT_QOS
 
-# status -> diagnostic level; "timed_out" (no fresh command: stopped) is the normal idle state.
-STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WARN", "timed_out": "OK", "stopping": "OK",
-                 "no_feedback": "ERROR", "waiting": "WARN"}
+# status -> (diagnostic level, message); "timed_out" (no fresh command: stopped) is the normal idle state.
+STATUSES = {
+    "ok": ("OK", "resolving"),
+    "damped": ("WARN", "damped near a singularity"),
+    "limited": ("WARN", "joints saturated at their limits (full twist achieved)"),
+    "scaled": ("WARN", "twist scaled down to respect the limits"),
+    "timed_out": ("OK", "no fresh command: stopped"),
+    "stopping": ("OK", "command timed out: ramping to zero"),
+    "no_feedback": ("ERROR", "joint_states are stale: stopped"),
+    "waiting": ("WARN", "waiting for the robot model and joint_states"),
+    "reached": ("OK", "at the target pose, within the tolerances"),
+}
 DEFAULT_INTEGRATE_RANGE = math.pi  # initial positions clipped into the limits
 COMMAND_QOS = 1000  # commands queued for the node: half a second at 2 kHz (a backlog is coalesced, not resolved one by one)
 EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on average, bursts of 3; more coalesce
@@ -57,7 +78,7 @@ EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on ave
 
 class TwistResolver(VelkinNode):
     NODE_NAME = "twist_resolver"
-    KERNELS = ("kinematics", "resolver")
+    KERNELS = ("kinematics", "resolver", "smoothing")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -88,6 +109,15 @@ class TwistResolver(VelkinNode):
         decl("task", [], "task rows to achieve for arms with fewer than 6 joints, from vx vy vz wx wy wz (empty = the arm's natural task)",
              list_of=str, validate=self._check_task, apply=self._rebuild)
         decl("centring_gain", 0.0, "redundant arms: null-space joint-centring gain (1/s)", range=(0.0, 100.0), apply=self._rebuild)
+        decl("max_joint_acceleration", [], "acceleration limits (rad/s^2 or m/s^2): one for every joint or one per joint in "
+             "chain order; the published qdot changes by at most a dt per command, stops included; empty = none",
+             list_of=float, validate=self._check_one_or_per_joint, apply=self._rebuild)
+        decl("max_joint_jerk", [], "jerk limits (rad/s^3 or m/s^3), one or one per joint: the change of qdot changes by at "
+             "most j dt^2 per command; empty = none", list_of=float, validate=self._check_one_or_per_joint, apply=self._rebuild)
+        decl("pose_linear_gain", 10.0, "~/pose_cmd: gain on the position error (1/s; at most rate is used)", range=(0.01, 1000.0))
+        decl("pose_angular_gain", 10.0, "~/pose_cmd: gain on the orientation error (1/s; at most rate is used)", range=(0.01, 1000.0))
+        decl("pose_linear_tolerance", 0.001, "~/pose_cmd: status reached within this position error (m)", range=(1e-6, 1.0))
+        decl("pose_angular_tolerance", 0.01, "~/pose_cmd: status reached within this orientation error (rad)", range=(1e-6, 3.2))
         decl("unstamped_frame", "", "frame of ~/twist_cmd_unstamped (a frame of the chain; empty = base link)",
              validate=lambda v: self._check_frame_name(v))
         decl("publish_on_command", True, "resolve and publish at once for each command (lowest latency), besides the timer")
@@ -98,10 +128,11 @@ class TwistResolver(VelkinNode):
         self.q = None  # current configuration (feedback or integrated)
         self.q_time = None
         self.qdot = None
-        self.command = None  # (twist, frame)
+        self._qdot_before = None  # the command before self.qdot (the jerk limit's memory)
+        self.command = None  # (twist, frame), a PoseTarget or a JointJog: the newest of any mode
         self.command_time = None
         self.status = "waiting"
-        self._last_result = None
+        self.modes = None
         self._step_stamp = None
         self._events_this_period = 0
         self._pending = False
@@ -120,6 +151,8 @@ class TwistResolver(VelkinNode):
         # A deep queue: a command stream at 1-2 kHz must survive a scheduling hiccup of tens of ms without loss.
         self.create_subscription(TwistStamped, "~/twist_cmd", self.safe(self.on_twist), COMMAND_QOS)
         self.create_subscription(Twist, "~/twist_cmd_unstamped", self.safe(self.on_twist_unstamped), COMMAND_QOS)
+        self.create_subscription(PoseStamped, "~/pose_cmd", self.safe(self.on_pose), COMMAND_QOS)
+        self.create_subscription(JointState, "~/joint_jog", self.safe(self.on_jog), COMMAND_QOS)
         self.timer = None
         self.start_model()
         self._restart_timer()
@@ -129,6 +162,13 @@ class TwistResolver(VelkinNode):
     def _check_per_joint(self, values):
         if values and self.robot is not None and len(values) != self.robot.n:
             return f"expected {self.robot.n} values for joints {list(self.robot.joint_names)}, got {len(values)}"
+        return None
+
+    def _check_one_or_per_joint(self, values):
+        if any(not v > 0 for v in values):
+            return "values must be > 0"
+        if len(values) > 1 and self.robot is not None and len(values) != self.robot.n:
+            return f"expected 1 value or {self.robot.n} values for joints {list(self.robot.joint_names)}, got {len(values)}"
         return None
 
     def _check_per_joint_positive(self, values):
@@ -191,10 +231,10 @@ class TwistResolver(VelkinNode):
             position_margin=self.p.position_margin,
             centring_gain=self.p.centring_gain,
         )
-        free = [i for i in range(6) if i not in self.resolver.rows]
-        self._free_rows = free or None
         self.lower = robot.lower + self.p.position_margin
         self.upper = robot.upper - self.p.position_margin
+        self.modes = CommandModes(robot, self.resolver, self.vmax, self.lower, self.upper, self.p)
+        self.smoother = Smoother(robot.n, self.p.max_joint_acceleration, self.p.max_joint_jerk, self.vmax, self.lower, self.upper)
         if self.p.integrate:
             if self.q is None or len(self.q) != robot.n:
                 self.q = self._initial_positions(robot)
@@ -202,6 +242,10 @@ class TwistResolver(VelkinNode):
                 self.q_time = time.monotonic()
         elif self.q is not None and len(self.q) != robot.n:
             self.q = None
+        if self.qdot is not None and len(self.qdot) != robot.n:
+            self.qdot = None
+        if self._qdot_before is None or self.qdot is None or len(self._qdot_before) != robot.n:
+            self._qdot_before = self.qdot
         self.names = list(robot.joint_names)
         self._vmin = -self.vmax
         # Built once per model, refilled in place each step through numpy views of their position / velocity arrays
@@ -252,15 +296,52 @@ class TwistResolver(VelkinNode):
             return
         self._command(xi, self.p.unstamped_frame)
 
-    def _command(self, xi, frame):
-        if self.robot is None:
-            self.drop("no_model", "twist before the robot model is known")
+    def on_pose(self, msg):
+        try:
+            pose, frame = pose_stamped_to_matrix(msg)
+        except VelkinError as e:
+            self.drop("bad_pose", str(e))
             return
+        frame = self._chain_frame(frame, "pose")
+        if frame is None:
+            return
+        if frame != self.robot.base:
+            if self.q is None:
+                self.drop("no_joint_states", f"pose in frame {frame!r} before joint_states: its pose in the base frame is not known")
+                return
+            pose = fk(self.robot, self.q, frame) @ pose  # where that frame is now: the target stays put from here
+        self._accept(PoseTarget(pose, frame))
+
+    def on_jog(self, msg):
+        if self.robot is None:
+            self.drop("no_model", "joint jog before the robot model is known")
+            return
+        try:
+            velocity, _ = joint_jog_to_velocities(msg, self.robot.joint_names)
+        except VelkinError as e:
+            self.drop("bad_jog", str(e))
+            return
+        self._accept(JointJog(velocity))
+
+    def _chain_frame(self, frame, what):
+        """The frame name of a frame_id ("" = the base link), or None (dropped, counted) when it is not on the chain."""
+        if self.robot is None:
+            self.drop("no_model", f"{what} before the robot model is known")
+            return None
         frame = frame_name(frame) or self.robot.base
         if frame not in self.robot.frames:
             self.drop("unknown_frame", f"frame_id {frame!r} is not a frame of {self.robot.name!r}: {sorted(self.robot.frames)}")
-            return
-        self.command = (xi, frame)
+            return None
+        return frame
+
+    def _command(self, xi, frame):
+        frame = self._chain_frame(frame, "twist")
+        if frame is not None:
+            self._accept((xi, frame))
+
+    def _accept(self, command):
+        """The newest command of any mode replaces the one before; resolved at once when publish_on_command."""
+        self.command = command
         self.command_time = time.monotonic()
         self.counters["commands"] += 1
         if self.p.publish_on_command and self.q is not None:
@@ -309,17 +390,17 @@ class TwistResolver(VelkinNode):
         return self.current_command(time.monotonic())[0] is not None
 
     def current_command(self, now):
-        """(twist, frame, status) to resolve now: the fresh command, a ramp to zero, or None (stopped)."""
+        """(command, ramp, status) to resolve now: the fresh command (ramp 1), one ramping to zero (its factor), or
+        None (stopped). The same for every mode (a pose target's time is renewed while the tool approaches it)."""
         if self.command is None:
-            return None, None, "timed_out"
-        xi, frame = self.command
+            return None, 0.0, "timed_out"
         age = now - self.command_time
         timeout = self.p.command_timeout
         if age <= timeout:
-            return xi, frame, None
+            return self.command, 1.0, None
         if self.p.stop_time > 0 and age < timeout + self.p.stop_time:
-            return xi * (1.0 - (age - timeout) / self.p.stop_time), frame, "stopping"
-        return None, None, "timed_out"
+            return self.command, 1.0 - (age - timeout) / self.p.stop_time, "stopping"
+        return None, 0.0, "timed_out"
 
     def step(self, event):
         now = time.monotonic()
@@ -329,20 +410,12 @@ class TwistResolver(VelkinNode):
         if not self.p.integrate and self.p.joint_state_timeout > 0 and now - self.q_time > self.p.joint_state_timeout:
             status = "no_feedback"
         else:
-            xi, frame, status = self.current_command(now)
-            if xi is not None:
-                if self._free_rows is not None:
-                    xi = xi.copy()
-                    xi[self._free_rows] = 0.0  # not in the task: free, and not counted by the speed caps
-                caps = self.p.max_linear_speed, self.p.max_angular_speed
-                xi, cap = cap_twist(xi, *caps)
-                r = self.resolver.step(self.q, xi, self.dt, frame)
-                # Damping and limit redistribution mix rows: cap what the arm does, J q_dot in the command frame,
-                # too (all six rows), by scaling q_dot as a whole.
-                achieved, achieved_cap = cap_twist(r.achieved_twist, *caps)
-                qdot = r.qdot * achieved_cap if achieved_cap < 1.0 else r.qdot
-                status = status or ("scaled" if achieved_cap < 1.0 else r.status)
-                self._last_result = (r.scale * cap * achieved_cap, r.damping, r.singular_values[-1], achieved - xi, r.saturated)
+            command, ramp, status = self.current_command(now)
+            if command is not None:
+                qdot, resolved = self.modes.velocity(command, ramp, self.q, self.dt)
+                if status is None and isinstance(command, PoseTarget) and self.modes.progressed:
+                    self.command_time = now  # approaching the target: it does not expire
+                status = status or resolved
                 self.counters["resolved"] += 1
         if qdot is None:
             qdot = np.zeros(robot.n)
@@ -352,6 +425,12 @@ class TwistResolver(VelkinNode):
         else:
             # Safety net (the resolver already keeps these): np.clip's two ufuncs without its wrapper's cost.
             qdot = np.minimum(np.maximum(qdot, self._vmin), self.vmax)
+        if self.smoother.active:
+            last = self.qdot if self.qdot is not None else np.zeros(robot.n)
+            qdot = self.smoother(qdot, last, last if self._qdot_before is None else self._qdot_before, self.q, self.dt)
+            if status == "timed_out" and qdot.any():
+                status = "stopping"  # decelerating within the limits
+        self._qdot_before = self.qdot
         self.qdot = qdot
         self.status = status
         self._publish(qdot)
@@ -391,26 +470,22 @@ class TwistResolver(VelkinNode):
             return
         self._last_status_pub = now
         self._published_status = self.status
-        messages = {
-            "ok": "resolving",
-            "damped": "damped near a singularity",
-            "limited": "joints saturated at their limits (full twist achieved)",
-            "scaled": "twist scaled down to respect the limits",
-            "timed_out": "no fresh command: stopped",
-            "stopping": "command timed out: ramping to zero",
-            "no_feedback": "joint_states are stale: stopped",
-            "waiting": "waiting for the robot model and joint_states",
-        }
         values = {"status": self.status, "commands": self.counters["commands"], "published": self.counters["published"],
                   "dropped": self.dropped}
-        if self._last_result is not None:
-            scale, damping, sigma_min, error, saturated = self._last_result
+        modes = self.modes
+        if self.command is not None:
+            values["mode"] = "pose" if isinstance(self.command, PoseTarget) else "jog" if isinstance(self.command, JointJog) else "twist"
+        if modes is not None and isinstance(self.command, PoseTarget) and modes.pose_errors is not None:
+            values["pose_error_linear"], values["pose_error_angular"] = modes.pose_errors
+        if modes is not None and modes.last_result is not None:
+            scale, damping, sigma_min, error, saturated = modes.last_result
             values.update({"scale": float(scale), "damping": float(damping), "sigma_min": float(sigma_min),
                            "twist_error": float(np.linalg.norm(error)), "saturated": int(np.count_nonzero(saturated))})
         if self.qdot is not None:
             values["peak_velocity_ratio"] = float(np.max(np.abs(self.qdot) / self.vmax))
-        st = diagnostic_status(f"{self.get_fully_qualified_name()}: status", STATUS_LEVELS[self.status], messages[self.status],
-                               values, hardware_id=self.robot.name if self.robot else "")
+        level, message = STATUSES[self.status]
+        st = diagnostic_status(f"{self.get_fully_qualified_name()}: status", level, message, values,
+                               hardware_id=self.robot.name if self.robot else "")
         self.pub_status.publish(diagnostic_array([st], self.get_clock().now().to_msg()))
 
     def extra_diagnostics(self):
