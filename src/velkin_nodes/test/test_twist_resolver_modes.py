@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from velkin_core.kinematics import fk, jacobian
@@ -111,7 +112,9 @@ def test_one_pose_message_is_followed_to_the_target_then_expires(harness):
     assert harness.spin_until(lambda: node.status == "timed_out" and not any(out[-1].velocity), LONG)
     linear, angular = errors(node.q, target)
     assert linear <= 1e-3 and angular <= 1e-2
-    # One the arm cannot reach (3 m further out from the base axis): it stretches towards it, then the target expires.
+    # One the arm cannot reach (3 m further out from the base axis): it stretches towards it, then the target expires
+    # (creeping closer by less than a hundredth of a tolerance per step does not count as approaching it).
+    assert node.set_parameters([Parameter("pose_linear_tolerance", value=0.02)])[0].successful
     far = fk(UR5E, node.q)
     outward = far[:3, 3] * [1.0, 1.0, 0.0]
     far[:3, 3] += 3.0 * outward / np.linalg.norm(outward)
