@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from velkin_core.errors import VelkinError
-from velkin_core.smoothing import per_joint_limits, ramp_start, smooth_velocity
+from velkin_core.smoothing import approach_scale, per_joint_limits, ramp_start, smooth_velocity
 
 N, DT = 6, 0.01
 VMAX = np.full(N, 1.0)
@@ -132,3 +132,25 @@ def test_per_joint_limits():
     for bad in ([1.0, 2.0], [0.0], [-1.0, 1.0, 1.0], [np.nan]):
         with pytest.raises(VelkinError, match="max_joint_acceleration"):
             per_joint_limits(bad, 3, "max_joint_acceleration")
+
+
+def test_approach_scale_brakes_into_a_target_without_overshoot():
+    """A joint-space P loop (gain 10/s, scaled as a whole into the velocity limits, as the node's pose mode is)
+    through the smoother: scaled by approach_scale, no joint passes its goal."""
+    rng = np.random.default_rng(4)
+    for jerk in (np.inf, 10.0, 40.0, 200.0):
+        amax, jmax = np.full(N, 2.0), np.full(N, jerk)
+        for _ in range(5):
+            goal = rng.uniform(-0.8, 0.8, N)
+            q, v, before = np.zeros(N), np.zeros(N), np.zeros(N)
+            for _ in range(600):
+                want = 10.0 * (goal - q)
+                want = want * min(1.0, 1.0 / np.abs(want).max())
+                want = want * approach_scale(want, goal - q, amax, jmax, DT)
+                x, _ = smooth_velocity(want, v, before, q, DT, VMAX, -FAR, FAR, amax, jmax)
+                q = q + x * DT
+                before, v = v, x
+                assert np.all(np.sign(goal) * (goal - q) >= -1e-9), (jerk, goal - q)  # never beyond the goal
+            np.testing.assert_allclose(q, goal, atol=1e-6)
+    assert approach_scale(np.zeros(N), np.ones(N), np.ones(N), INF, DT) == 1.0
+    assert approach_scale(np.ones(N), np.zeros(N), np.ones(N), INF, DT) == 0.0  # at the target: no speed left

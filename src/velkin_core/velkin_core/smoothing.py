@@ -125,6 +125,27 @@ def smooth_velocity_into(target, last, before, q, dt, vmax, lower, upper, amax, 
     return 3
 
 
+@kernel
+def approach_scale(velocity, distance, amax, jmax, dt):
+    """The largest s in [0, 1] with |s velocity_i| <= b_i for every joint: a speed from which braking still stops within
+    the distance d_i left to a target. Without a jerk limit b = r(d / dt, a dt) (bound 1's braking curve); with one,
+    the acceleration may first have to turn from +a to -a, which takes 2 a / j at the jerk limit, and b is the v with
+    v t + v^2 / (2 a) = d, t = 2 a / j + dt (at most v meanwhile, and one period of delay: conservative; no joint
+    passed its goal in the jerk-limited P loops of test_smoothing), b = a (sqrt(t^2 + 2 d / a) - t)."""
+    s = 1.0
+    for i in range(velocity.shape[0]):
+        v = abs(velocity[i])
+        if v > 0.0:
+            d, a = abs(distance[i]), amax[i]
+            if math.isinf(jmax[i]) or math.isinf(a):
+                b = ramp_start(d / dt, a * dt)
+            else:
+                t = 2.0 * a / jmax[i] + dt
+                b = a * (math.sqrt(t * t + 2.0 * d / a) - t)
+            s = min(s, b / v)
+    return s
+
+
 def compiled_smoother():
     """``smooth_velocity_into`` compiled for float vectors of any layout, without numba's per-call type dispatch
     (jit.specialization): call it with float64 arrays only (vectors (n,), work (4, n)) and a float dt."""

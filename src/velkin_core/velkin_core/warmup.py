@@ -78,12 +78,14 @@ def _warm_resolver(robot, q, Q):
 
 
 def _warm_smoothing(robot, q, Q):
-    """The acceleration / jerk limiter of joint velocity commands: its node specialization and the checked entry point."""
-    from .smoothing import compiled_smoother, smooth_velocity
+    """The acceleration / jerk limiter of joint velocity commands: its node specialization, the checked entry point and
+    the braking scale of an approach."""
+    from .smoothing import approach_scale, compiled_smoother, smooth_velocity
 
     ones = np.ones(robot.n)
     compiled_smoother()(q, q, q, q, 0.01, ones, -ones, ones, ones, ones, np.empty((4, robot.n)), np.empty(robot.n))
     smooth_velocity(q, q, q, q, 0.01, ones, -ones, ones, ones, ones)
+    approach_scale(ones, ones, ones, ones, 0.01)
 
 
 #: The hot paths by area, as the nodes name the ones they use.
