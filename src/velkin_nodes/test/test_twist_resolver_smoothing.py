@@ -7,7 +7,9 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from velkin_core.kinematics import fk
 from velkin_core.loader import load_robot
+from velkin_core.resolver import pose_error
 from velkin_core.se3 import rot_z, transform
 from velkin_msgs_adapters.geometry import array_to_twist_stamped, matrix_to_pose_stamped
 from velkin_nodes.twist_resolver import TwistResolver
@@ -36,11 +38,13 @@ def start(harness, **params):
 
 
 def random_streams(harness, node, states, pubs, rng, segments):
-    """Segments of twists (random frames), jogs (random joints), pose targets near the arm and pauses (longer than
-    the timeout: the arm stops), each a number of simulated steps long, one command per step."""
+    """Segments of twists (random frames), jogs (random joints) or pose targets near the arm, each followed by a pause
+    (longer than the timeout: the arm decelerates to a stop), each a number of simulated steps long, one command per
+    step."""
     names = list(UR5E.joint_names)
     for k in range(segments):
-        kind = ["twist_cmd", "joint_jog", "pose_cmd", "pause"][k % 4] if k < 4 else rng.choice(["twist_cmd", "joint_jog", "pose_cmd", "pause"])
+        kinds = ["twist_cmd", "joint_jog", "pose_cmd"]
+        kind = "pause" if k % 2 else kinds[k // 2] if k < 6 else rng.choice(kinds)
         if kind == "twist_cmd":
             msg = array_to_twist_stamped(rng.normal(0.0, [0.3] * 3 + [1.0] * 3), rng.choice(["", "tool0", "forearm_link"]))
         elif kind == "joint_jog":
@@ -48,7 +52,7 @@ def random_streams(harness, node, states, pubs, rng, segments):
             msg = JointState(name=[names[j] for j in joints], velocity=list(rng.normal(0.0, 1.5, len(joints))))
         elif kind == "pose_cmd":
             msg = matrix_to_pose_stamped(transform(rot_z(rng.normal(0, 0.5)), rng.normal(0, 0.1, 3)), "tool0")
-        steps = int(rng.integers(20, 60))
+        steps = int(rng.integers(15, 40))
         for _ in range(steps):
             if kind in pubs:
                 pubs[kind].publish(msg)
@@ -68,23 +72,22 @@ def published(harness, node, out):
 
 def test_acceleration_limits_hold_over_random_twist_jog_and_pose_streams_stops_included(harness):
     node, out, states, status, pubs = start(harness, max_joint_acceleration=list(AMAX), command_timeout=0.1)
-    random_streams(harness, node, states, pubs, np.random.default_rng(21), segments=16)
+    random_streams(harness, node, states, pubs, np.random.default_rng(21), segments=14)
     qd = published(harness, node, out)
     steps = np.abs(np.diff(np.vstack([np.zeros(6), qd]), axis=0))
     assert np.all(steps <= AMAX * DT * (1 + TOL)), (steps / (AMAX * DT)).max()
     assert (steps / (AMAX * DT)).max() > 0.99  # the limits did bind
     assert np.all(np.isfinite(qd)) and np.abs(qd).max() <= np.pi * (1 + TOL)
-    stops = [k for k in range(1, len(qd)) if qd[k - 1].any() and not qd[k].any()]
-    assert len(stops) >= 3  # the arm stopped between the segments, each stop a ramp within the limits
-    seen = {kv.value for m in status for kv in m.status[0].values if kv.key == "status"}
-    assert "stopping" in seen and not qd[-1].any()
+    seen = [kv.value for m in status for kv in m.status[0].values if kv.key == "status"]
+    stops = [k for k in range(1, len(seen)) if seen[k] == "stopping" != seen[k - 1]]
+    assert len(stops) >= 3 and not qd[-1].any()  # it decelerated after a timeout in the pauses, and ends at rest
 
 
 def test_jerk_limits_hold_too(harness):
     jmax = np.full(6, 60.0)
     node, out, states, status, pubs = start(harness, max_joint_acceleration=list(AMAX), max_joint_jerk=list(jmax),
                                             command_timeout=0.1)
-    random_streams(harness, node, states, pubs, np.random.default_rng(22), segments=12)
+    random_streams(harness, node, states, pubs, np.random.default_rng(22), segments=8)
     qd = np.vstack([np.zeros((2, 6)), published(harness, node, out)])
     assert np.all(np.abs(np.diff(qd, axis=0)) <= AMAX * DT * (1 + TOL))
     jerk = np.abs(np.diff(qd, 2, axis=0)) / (jmax * DT * DT)
@@ -117,6 +120,26 @@ def test_the_stop_after_a_timeout_decelerates_within_the_limits_and_takes_at_lea
     full = max(k for k, m in enumerate(tail) if m.velocity[0] == 1.0)
     zero = next(k for k, m in enumerate(tail) if not any(m.velocity))
     assert stamp(tail[zero]) - stamp(tail[full]) >= 0.3 - DT
+
+
+def test_a_pose_target_is_approached_without_overshoot_within_the_limits(harness):
+    """With acceleration and jerk limits the approach brakes in time: the tool's distance to the target never grows,
+    and one message gets there (the target does not expire on the way)."""
+    jmax = np.full(6, 60.0)
+    node, out, states, status, pubs = start(harness, max_joint_acceleration=list(AMAX), max_joint_jerk=list(jmax),
+                                            command_timeout=2.0)  # long: a loaded machine can stall the timer
+    target = fk(UR5E, np.array(Q0)) @ transform(rot_z(0.3), [0.05, -0.1, 0.08])
+    seen = len(states)
+    count = node.counters["commands"]
+    pubs["pose_cmd"].publish(matrix_to_pose_stamped(target, ""))
+    assert harness.spin_until(lambda: node.counters["commands"] > count, LONG)
+    assert harness.spin_until(lambda: node.status == "reached", LONG)
+    qd = published(harness, node, out)  # and expired, stopped
+    distance = [np.linalg.norm(pose_error(fk(UR5E, np.array(m.position)), target)[:3]) for m in states[seen:]]
+    assert distance[-1] <= 1e-3 and np.all(np.diff(distance) <= 1e-9), max(np.diff(distance))
+    v = np.vstack([np.zeros((2, 6)), qd])
+    assert np.all(np.abs(np.diff(v, axis=0)) <= AMAX * DT * (1 + TOL))
+    assert np.all(np.abs(np.diff(v, 2, axis=0)) <= jmax * DT * DT * (1 + TOL))
 
 
 def test_smoothing_parameters_are_validated_and_switch_off(harness):

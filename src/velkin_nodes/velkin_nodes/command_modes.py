@@ -9,7 +9,10 @@
   the capped speed along the error, near it the error decays as exp(-K t). A target that moves is followed with
   the lag (target velocity) / K. The distance to the target, in tolerances, is d = max(|e_lin| / tol_lin,
   |e_ang| / tol_ang) over the task rows: ``reached`` for d <= 1; a step ``progressed`` when d fell by at least
-  PROGRESS below its smallest value so far while d > 1 (the node keeps such a target from expiring);
+  PROGRESS below its smallest value so far while d > 1 (the node keeps such a target from expiring). With
+  acceleration limits, q_dot is also scaled as a whole so that every joint can still brake (within the acceleration
+  and jerk limits) within its share of the way left, dq = the resolved velocity of the twist e (unit gain: e to
+  first order): ``approach_scale``; else the limited output would lag the loop and overshoot the target;
 - a ``JointJog`` (n,): joint velocities scaled as a whole (direction kept) into the velocity limits and the position
   limits within dt (``velocity_bounds_into``, the resolver's own bound), then by the achieved-twist caps.
 
@@ -24,7 +27,7 @@ import numpy as np
 
 from velkin_core.kinematics import fk
 from velkin_core.resolver import pose_error, task_scaling_factor, velocity_bounds_into
-from velkin_core.smoothing import compiled_smoother, per_joint_limits
+from velkin_core.smoothing import approach_scale, compiled_smoother, per_joint_limits
 from velkin_core.speed import cap_twist
 
 
@@ -49,8 +52,9 @@ class CommandModes:
     """The command modes for one model and Resolver. ``p`` is the node's parameter namespace: caps, gains and
     tolerances are read at each step, so run-time changes apply at once."""
 
-    def __init__(self, robot, resolver, vmax, lower, upper, p):
+    def __init__(self, robot, resolver, vmax, lower, upper, p, amax, jmax):
         self.robot, self.resolver, self.p = robot, resolver, p
+        self.braking = (amax, jmax) if np.isfinite(amax).any() else None  # the approach to a pose brakes within these
         self.vmax, self.lower, self.upper = vmax, lower, upper
         free = [i for i in range(6) if i not in resolver.rows]
         self.free_rows = free or None
@@ -60,6 +64,19 @@ class CommandModes:
         self.progressed = False  # whether the last pose step brought the tool closer (PROGRESS)
         self._closest = (None, np.inf)  # (target, its smallest distance in tolerances so far)
         self._bounds = np.empty((3, robot.n))  # hi, lo, zeros for the jog
+
+    def status_values(self, command):
+        """~/status values of the last step for ``command``: its mode, the pose errors, the last twist's resolution."""
+        values = {}
+        if command is not None:
+            values["mode"] = "pose" if isinstance(command, PoseTarget) else "jog" if isinstance(command, JointJog) else "twist"
+        if isinstance(command, PoseTarget) and self.pose_errors is not None:
+            values["pose_error_linear"], values["pose_error_angular"] = self.pose_errors
+        if self.last_result is not None:
+            scale, damping, sigma_min, error, saturated = self.last_result
+            values.update({"scale": float(scale), "damping": float(damping), "sigma_min": float(sigma_min),
+                           "twist_error": float(np.linalg.norm(error)), "saturated": int(np.count_nonzero(saturated))})
+        return values
 
     def velocity(self, command, ramp, q, dt):
         """(q_dot (n,), status) for ``command`` scaled by ``ramp``, at configuration q, for the period dt (s)."""
@@ -91,7 +108,10 @@ class CommandModes:
         linear, angular = rows[rows < 3], rows[rows >= 3]
         errors = (float(np.linalg.norm(e[linear])), float(np.linalg.norm(e[angular])))
         gain = np.repeat([min(self.p.pose_linear_gain, 1.0 / dt), min(self.p.pose_angular_gain, 1.0 / dt)], 3)
+        way = self.resolver.step(q, e, dt, self.robot.base).qdot.copy() if self.braking is not None else None
         qdot, status = self.twist(gain * ramp * e, self.robot.base, q, dt)
+        if way is not None:
+            qdot = qdot * approach_scale(qdot, way, *self.braking, dt)
         self.pose_errors = errors
         distance = max(errors[0] / self.p.pose_linear_tolerance, errors[1] / self.p.pose_angular_tolerance)
         seen, closest = self._closest

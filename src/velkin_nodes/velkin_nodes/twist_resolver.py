@@ -61,13 +61,10 @@ from .node.qos import DEFAULT_QOS
 
 # status -> (diagnostic level, message); "timed_out" (no fresh command: stopped) is the normal idle state.
 STATUSES = {
-    "ok": ("OK", "resolving"),
-    "damped": ("WARN", "damped near a singularity"),
+    "ok": ("OK", "resolving"), "damped": ("WARN", "damped near a singularity"),
     "limited": ("WARN", "joints saturated at their limits (full twist achieved)"),
-    "scaled": ("WARN", "twist scaled down to respect the limits"),
-    "timed_out": ("OK", "no fresh command: stopped"),
-    "stopping": ("OK", "command timed out: ramping to zero"),
-    "no_feedback": ("ERROR", "joint_states are stale: stopped"),
+    "scaled": ("WARN", "twist scaled down to respect the limits"), "timed_out": ("OK", "no fresh command: stopped"),
+    "stopping": ("OK", "command timed out: ramping to zero"), "no_feedback": ("ERROR", "joint_states are stale: stopped"),
     "waiting": ("WARN", "waiting for the robot model and joint_states"),
     "reached": ("OK", "at the target pose, within the tolerances"),
 }
@@ -233,8 +230,9 @@ class TwistResolver(VelkinNode):
         )
         self.lower = robot.lower + self.p.position_margin
         self.upper = robot.upper - self.p.position_margin
-        self.modes = CommandModes(robot, self.resolver, self.vmax, self.lower, self.upper, self.p)
         self.smoother = Smoother(robot.n, self.p.max_joint_acceleration, self.p.max_joint_jerk, self.vmax, self.lower, self.upper)
+        self.modes = CommandModes(robot, self.resolver, self.vmax, self.lower, self.upper, self.p, self.smoother.amax,
+                                  self.smoother.jmax)
         if self.p.integrate:
             if self.q is None or len(self.q) != robot.n:
                 self.q = self._initial_positions(robot)
@@ -472,15 +470,8 @@ class TwistResolver(VelkinNode):
         self._published_status = self.status
         values = {"status": self.status, "commands": self.counters["commands"], "published": self.counters["published"],
                   "dropped": self.dropped}
-        modes = self.modes
-        if self.command is not None:
-            values["mode"] = "pose" if isinstance(self.command, PoseTarget) else "jog" if isinstance(self.command, JointJog) else "twist"
-        if modes is not None and isinstance(self.command, PoseTarget) and modes.pose_errors is not None:
-            values["pose_error_linear"], values["pose_error_angular"] = modes.pose_errors
-        if modes is not None and modes.last_result is not None:
-            scale, damping, sigma_min, error, saturated = modes.last_result
-            values.update({"scale": float(scale), "damping": float(damping), "sigma_min": float(sigma_min),
-                           "twist_error": float(np.linalg.norm(error)), "saturated": int(np.count_nonzero(saturated))})
+        if self.modes is not None:
+            values.update(self.modes.status_values(self.command))
         if self.qdot is not None:
             values["peak_velocity_ratio"] = float(np.max(np.abs(self.qdot) / self.vmax))
         level, message = STATUSES[self.status]
