@@ -321,6 +321,18 @@ def free_port():
         return s.getsockname()[1]
 
 
+def stop(procs):
+    """SIGINT to the dask processes, workers first, as a user's Ctrl-C; killed if one has not exited after 60 s."""
+    for p in reversed(procs):
+        p.send_signal(signal.SIGINT)
+    for p in reversed(procs):
+        try:
+            p.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
 def test_scheduler_and_workers_started_from_the_command_line(fleet, singles, tmp_path):
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -346,14 +358,7 @@ def test_scheduler_and_workers_started_from_the_command_line(fleet, singles, tmp
             trim = client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_")
             assert trim and set(trim.values()) == {None}, trim
     finally:
-        for p in reversed(procs):
-            p.send_signal(signal.SIGINT)
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop(procs)
 
 
 def test_local_cluster_workers_run_without_malloc_trim():
@@ -442,11 +447,4 @@ def test_a_secured_cluster_runs_the_fleet_and_refuses_a_client_without_its_certi
         code, out, err = analyse(capsys, fleet["root"], "--scheduler", f"tcp://127.0.0.1:{port}", *tls_flags(*ours))
         assert code == 2 and "--tls-ca-file" in err and "tls://" in err, err
     finally:
-        for p in reversed(procs):
-            p.send_signal(signal.SIGINT)
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop(procs)
