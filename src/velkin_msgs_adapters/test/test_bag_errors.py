@@ -231,6 +231,12 @@ def test_bad_bag_directories(bag_dir, tmp_path, make_joint_states):
     meta.write_text(text.replace("storage_identifier: mcap", "storage_identifier: sqlite3"))
     with pytest.raises(BagError, match=r"metadata.yaml: storage_identifier is 'sqlite3'; only 'mcap' bags"):
         BagReader(bag_dir)
+    meta.write_bytes(text.encode()[:40] + b"\xff\xfe" + text.encode()[40:])
+    with pytest.raises(BagError, match=r"metadata.yaml: not valid YAML: UnicodeDecodeError"):
+        BagReader(bag_dir)
+    meta.write_text(text.replace("relative_file_paths:\n  - bag_0.mcap", "relative_file_paths: 5"))
+    with pytest.raises(BagError, match=r"metadata.yaml: relative_file_paths is 5, expected a list of file names"):
+        BagReader(bag_dir)
     meta.write_text(text)
     os.remove(mcap_file)
     with pytest.raises(BagError, match="listed storage file 'bag_0.mcap' does not exist"):

@@ -16,6 +16,7 @@ from .bag_errors import BagError
 
 VERSION = 9
 ROS_DISTRO = "jazzy"
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when PyYAML has it: ~10x faster
 STORAGE_IDENTIFIER = "mcap"
 FILE_NAME = "metadata.yaml"
 
@@ -115,6 +116,16 @@ def write(directory, information):
     os.replace(tmp, path)
 
 
+def load_yaml(stream):
+    """yaml.safe_load of a text or stream, with libyaml's parser when PyYAML was built with it; what
+    does not load (text that is not UTF-8, a date that does not exist, nesting deeper than Python
+    recurses) is a YAMLError."""
+    try:
+        return yaml.load(stream, Loader=_LOADER)
+    except (ValueError, TypeError, RecursionError) as e:
+        raise yaml.YAMLError(f"{type(e).__name__}: {e}") from None
+
+
 def storage_files(directory):
     """(paths of the storage files a bag directory's metadata.yaml lists, which must exist and be
     MCAP; compression mode: '' for none or MCAP chunk compression, 'file' or 'message' for
@@ -122,7 +133,7 @@ def storage_files(directory):
     path = os.path.join(directory, FILE_NAME)
     try:
         with open(path, encoding="utf-8") as f:
-            doc = yaml.safe_load(f)
+            doc = load_yaml(f)
     except yaml.YAMLError as e:
         raise BagError(f"not valid YAML: {e}", file=path) from None
     info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
@@ -139,8 +150,11 @@ def storage_files(directory):
         raise BagError(f"compression_mode {info['compression_mode']!r}: expected '', 'file' or 'message'", file=path)
     if mode and info.get("compression_format") != "zstd":
         raise BagError(f"compression_format {info.get('compression_format')!r}: only 'zstd' is supported", file=path)
+    relative = info["relative_file_paths"]
+    if not isinstance(relative, list) or not all(isinstance(rel, str) for rel in relative):
+        raise BagError(f"relative_file_paths is {relative!r}, expected a list of file names", file=path)
     files = []
-    for rel in info["relative_file_paths"]:
+    for rel in relative:
         candidates = [os.path.join(directory, rel), os.path.join(directory, os.path.basename(rel))]
         found = next((c for c in candidates if os.path.isfile(c)), None)
         if found is None:

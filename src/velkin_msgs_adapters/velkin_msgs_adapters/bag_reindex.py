@@ -40,7 +40,7 @@ class ReindexedFile:
 def _qos(channel):
     text = channel.metadata.get("offered_qos_profiles", "")
     try:
-        profiles = yaml.safe_load(text) if text else []
+        profiles = bag_metadata.load_yaml(text) if text else []
     except yaml.YAMLError:
         profiles = []
     return profiles if isinstance(profiles, list) else []

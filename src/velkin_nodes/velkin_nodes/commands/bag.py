@@ -85,7 +85,7 @@ def _stamp(ns):
 def _qos_list(channel):
     text = channel.metadata.get("offered_qos_profiles", "")
     try:
-        qos = yaml.safe_load(text) if text else []
+        qos = bag_metadata.load_yaml(text) if text else []
     except yaml.YAMLError:
         return text  # shown as stored
     return qos if isinstance(qos, list) else text
