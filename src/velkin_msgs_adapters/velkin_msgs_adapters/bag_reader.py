@@ -23,11 +23,14 @@ from .cdr_types import CdrError
 from .embedded_types import schema_decoder
 from .joint_state_fast import decode_joint_states
 from .compression import decompress_message
-from .mcap_file_reader import Block, McapFile, Skipped
+from .mcap_chunks import Block
+from .mcap_file_reader import McapFile
+from .mcap_losses import Skipped
 from .mcap_schema import MESSAGE_ENCODING, message_class
 from .time import NS_PER_S
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
+_INT64_MAX = np.iinfo(np.int64).max
 _SCHEMA_ENCODINGS = ("ros2msg", "ros2idl")
 
 
@@ -280,19 +283,27 @@ def iter_joint_state_chunks(bag, topic=None, joint_names=None, batch_size=100_00
     parts, pending, t0_ns = [], 0, None
     for f, block in bag._blocks(topic, start_ns, end_ns, skip_errors):
         decoded = decode_joint_states(block.buf, block.starts, block.ends, names)
-        for k, reason in decoded.errors:
+        log_ns = np.asarray(block.times, dtype=np.uint64)[decoded.kept]
+        part = {"t_ns": decoded.stamp_ns, "q": decoded.position, "qdot": decoded.velocity, "effort": decoded.effort}
+        late = log_ns > _INT64_MAX  # a uint64 log time that int64 nanoseconds cannot hold
+        errors = decoded.errors
+        if late.any():
+            errors = sorted(errors + [(int(k), f"log time {int(t)} ns is beyond int64 nanoseconds (the year 2262)")
+                                      for k, t in zip(decoded.kept[late], log_ns[late])])
+            part = {key: None if v is None else v[~late] for key, v in part.items()}
+            log_ns = log_ns[~late]
+        for k, reason in errors:
             error = BagError(reason, file=f.path, topic=topic, offset=_where(block, k))
             if not skip_errors:
                 raise error
             bag.skipped.append(Skipped(f.path, error.offset, topic, 1, reason))
-        if not len(decoded.kept):
+        if not len(log_ns):
             continue
         names = decoded.names
         if t0_ns is None:
-            t0_ns = int(decoded.stamp_ns[0])
-        log_ns = np.asarray(block.times, dtype=np.int64)[decoded.kept]
-        parts.append({"t_ns": decoded.stamp_ns, "log_ns": log_ns, "q": decoded.position,
-                      "qdot": decoded.velocity, "effort": decoded.effort})
+            t0_ns = int(part["t_ns"][0])
+        part["log_ns"] = log_ns.astype(np.int64)
+        parts.append(part)
         pending += len(log_ns)
         if pending >= batch_size:
             yield _batch(parts, names, t0_ns)

@@ -1,82 +1,62 @@
 """One MCAP file from any writer, read record by record in bounded memory.
 
 Opening reads the footer and summary (schemas, channels, statistics, chunk indexes). A file
-without a usable summary (a killed recording, a truncated copy, or a writer that skips it) is
-scanned once from the start instead, up to the first record that is incomplete or corrupt; what
-was found is described by ``recovery``.
+without a usable summary (a killed recording, a truncated copy, a writer that skips it, or bytes
+inserted or deleted before it, which move every offset it holds) is scanned from the start
+instead; what was found is described by ``recovery``. A damaged range met by the scan is passed
+over to the next record that plausibly begins after it (mcap_resync) and listed in
+``recovery.gaps``; the scan ends at a record cut off by the end of the file.
 
 ``blocks()`` walks the data section in file order and yields, per chunk (or per message outside
-chunks), the decompressed bytes and where each selected message's payload lies in them. Chunks
-outside the time range or without a wanted channel are skipped unread when the index says so;
-inside a chunk, messages are located through its Message Index records when they are there
-(checked against the records they point at), else by walking its records.
+chunks), the decompressed bytes and where each selected message's payload lies in them
+(mcap_chunks). Chunks outside the time range or without a wanted channel are skipped unread when
+the index says so; inside a chunk, messages are located through its Message Index records when
+they are there (checked against the records they point at), else by walking its records.
 A record that cannot be read raises BagError with the file and offset, or, with skip_errors, is
-reported to ``on_skip`` and passed over: to the end of a chunk whose extent is known, else to the
-next indexed chunk.
+reported to ``on_skip`` and passed over: to the end of a chunk whose extent is sound, else to the
+next chunk that is indexed, found by the scan or found by the resync search, whichever is first.
+
+No declared length is trusted for an allocation larger than the file: a record must end inside
+the file, and a chunk's uncompressed size is allocated at once only up to the file's size.
 """
 
 import bisect
 import os
 import tempfile
-import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import mcap_records as rec
 from .bag_errors import BagError
-from .compression import decompress, decompress_file
-from .mcap_records import MAGIC, MESSAGE_FIELDS, RECORD_HEADER, McapFormatError, Op
+from .compression import decompress_file
+from .mcap_chunks import (
+    MESSAGE_PREFIX,
+    Block,
+    chunk_header,
+    chunk_messages,
+    chunk_records,
+    indexed_block,
+    walked_block,
+)
+from .mcap_records import (
+    MAGIC,
+    MESSAGE_FIELDS,
+    MESSAGE_INDEX_FIELDS,
+    OPCODES,
+    RECORD_HEADER,
+    CorruptRecord,
+    McapFormatError,
+    Op,
+)
+from .mcap_resync import find_record, is_chunk
+from .mcap_summary import read_summary
+from .mcap_losses import Recovery, Skipped
 
-_MESSAGE_PREFIX = MESSAGE_FIELDS.size  # channel_id, sequence, log_time, publish_time
-_CHUNK_HEAD = rec.CHUNK_FIELDS.size + 4  # fixed fields and the compression string's length
-_NO_FOOTER = "no footer (file truncated or still being written)"
+__all__ = ["Block", "McapFile", "Recovery", "Skipped", "ZSTD_FILE_SUFFIX"]  # Block, Recovery, Skipped: re-exported
+
 ZSTD_FILE_SUFFIX = ".mcap.zstd"  # a storage file compressed whole (rosbag2's compression_mode 'file')
-
-
-@dataclass
-class Recovery:
-    """What scanning a file without a usable summary found."""
-
-    file: str
-    reason: str  # why the summary was not used
-    messages: int  # messages in the readable part
-    readable_bytes: int  # the data is readable up to this offset
-    file_bytes: int
-    complete: bool  # the scan reached the Data End record (nothing lost)
-    stopped_by: str  # what ended the scan
-
-    def __str__(self):
-        if self.complete:
-            return f"{self.file}: {self.reason}; scanned {self.messages} messages"
-        return (f"{self.file}: {self.reason}; recovered {self.messages} messages from the first "
-                f"{self.readable_bytes} of {self.file_bytes} bytes (stopped: {self.stopped_by})")
-
-
-@dataclass
-class Skipped:
-    """Messages passed over with skip_errors: where, why and how many (None: unknown)."""
-
-    file: str
-    offset: object
-    topic: object
-    messages: object
-    reason: str
-
-
-@dataclass
-class Block:
-    """Decompressed bytes and, per selected message, its channel, log time, payload span and the
-    offset of its record (in ``buf`` for a chunk; 0 for a lone message at file offset ``origin``)."""
-
-    buf: bytes
-    origin: int
-    in_chunk: bool
-    channels: list = field(default_factory=list)
-    times: list = field(default_factory=list)
-    starts: list = field(default_factory=list)
-    ends: list = field(default_factory=list)
-    records: list = field(default_factory=list)
+_ERRORS = (CorruptRecord, McapFormatError)
 
 
 @dataclass
@@ -85,14 +65,7 @@ class _ChunkInfo:
     channel_set: object  # ids of the channels in it, None if unknown
     index_offsets: dict  # channel id -> file offset of its Message Index record
     counts: object = None  # channel id -> message count, None until known
-
-
-class _Corrupt(Exception):
-    """A record that cannot be read, at file offset ``offset``."""
-
-    def __init__(self, what, offset):
-        super().__init__(what)
-        self.offset = offset
+    checked: bool = False  # channel_set and index_offsets come from a CRC-checked summary
 
 
 class McapFile:
@@ -129,36 +102,44 @@ class McapFile:
         self.size = os.fstat(self._f.fileno()).st_size
         if self._read(0, 8) != MAGIC:
             raise BagError("not an MCAP file (bad magic bytes)", file=self.path, offset=0)
+        self.profile = self.library = ""
+        self.data_start, header_error = 8, None
         try:
             op, length, end = self._extent(8, self.size)
             if op != Op.HEADER:
-                raise _Corrupt(f"first record has opcode {op:#04x}, not a Header", 8)
+                raise CorruptRecord(f"first record has opcode {op:#04x}, not a Header", 8)
             self.profile, self.library = rec.parse_header(self._read(8 + RECORD_HEADER.size, length))
-        except (_Corrupt, McapFormatError) as e:
-            raise BagError(f"unreadable MCAP header: {e}", file=self.path, offset=8) from None
-        self.data_start = end
+            self.data_start = end
+        except _ERRORS as e:  # read what follows it; blocks() reports the damaged record
+            header_error = e
         self.data_end = self.size
         self.schemas, self.channels = {}, {}
         self.statistics = rec.Statistics()
         self._chunks = {}  # file offset -> _ChunkInfo
+        self._gaps = {}  # file offset of a damaged range -> (offset after it, why), found by the scan
         self.recovery = None
         reason = self._read_summary()
         if reason:
             self._scan(reason)
+        if header_error is not None and not self._chunks and not self.statistics.message_count:
+            raise BagError(f"unreadable MCAP header: {header_error}", file=self.path, offset=8)
         self._chunk_offsets = sorted(self._chunks)
 
     def _extent(self, offset, limit):
         """(opcode, content length, end offset) of the record at ``offset``; it must end by ``limit``."""
-        head = self._read(offset, RECORD_HEADER.size)
+        head = self._read(offset, RECORD_HEADER.size + MESSAGE_INDEX_FIELDS.size)
         if len(head) < RECORD_HEADER.size:
-            raise _Corrupt(f"record header cut off ({len(head)} of {RECORD_HEADER.size} bytes)", offset)
-        op, length = RECORD_HEADER.unpack(head)
+            raise CorruptRecord(f"record header cut off ({len(head)} of {RECORD_HEADER.size} bytes)", offset)
+        op, length = RECORD_HEADER.unpack_from(head)
         end = offset + RECORD_HEADER.size + length
         if op == 0:
-            raise _Corrupt("opcode 0x00 is not an MCAP record", offset)
+            raise CorruptRecord("opcode 0x00 is not an MCAP record", offset)
         if end > limit:
-            name = Op(op).name if op in Op._value2member_map_ else f"opcode {op:#04x}"
-            raise _Corrupt(f"{name} record of {length} bytes runs past the end of the data ({limit})", offset)
+            name = Op(op).name if op in OPCODES else f"opcode {op:#04x}"
+            raise CorruptRecord(f"{name} record of {length} bytes runs past the end of the data ({limit})", offset)
+        if op == Op.MESSAGE_INDEX and (length < MESSAGE_INDEX_FIELDS.size or MESSAGE_INDEX_FIELDS.unpack_from(
+                head, RECORD_HEADER.size)[1] != length - MESSAGE_INDEX_FIELDS.size):
+            raise CorruptRecord(f"the entries of a MESSAGE_INDEX record of {length} bytes do not fill it", offset)
         return op, length, end
 
     def _register(self, op, content):
@@ -169,57 +150,57 @@ class McapFile:
             c = rec.parse_channel(content)
             self.channels.setdefault(c.id, c)
 
+    def _resync(self, walked, pos, limit):
+        """(offset of the damaged record, offset to resume at or None) after the unreadable record
+        at ``pos``: the first plausible record (mcap_resync) before ``limit``. ``walked``: offsets
+        of the records read since the last chunk (or the last resume), in order. A chunk is looked
+        for from right after the first of them (a damaged length misplaces every record after it,
+        and a chunk's layout does not occur by chance inside another record); one found inside
+        a walked record's extent shows that record is the damaged one. In a file without chunks,
+        a message is looked for from right after ``pos``."""
+        if self._chunks or not self.channels:
+            found = find_record(self._read, walked[0] + 1 if walked else pos + 1, limit)
+        else:
+            found = find_record(self._read, pos + 1, limit, set(self.channels))
+        if found is None or found > pos:
+            return pos, found
+        return walked[bisect.bisect_left(walked, found) - 1], found
+
+    def _check_unknown(self, op, walked, pos, limit):
+        """A record of an opcode that MCAP does not define (which readers skip) is what a misplaced
+        read meets: CorruptRecord if a chunk begins after the last one read (``walked[0]``) but
+        not after ``pos``."""
+        if op not in OPCODES and walked and self._chunks:
+            found = find_record(self._read, walked[0] + 1, limit)
+            if found is not None and found <= pos:
+                raise CorruptRecord(f"a record of opcode {op:#04x} inside the chunk at {found}", pos)
+
     # --- summary ---------------------------------------------------------------------------------
 
     def _read_summary(self):
         """Load the summary; returns '' on success, else why it cannot be used."""
-        tail = rec.FOOTER_SIZE + len(MAGIC)
-        if self.size < self.data_start + tail:
-            return _NO_FOOTER
-        footer = self._read(self.size - tail, tail)
-        op, length = RECORD_HEADER.unpack_from(footer)
-        if footer[-8:] != MAGIC or op != Op.FOOTER or length != rec.FOOTER_CONTENT.size:
-            return _NO_FOOTER
-        summary_start, _, summary_crc = rec.parse_footer(footer[RECORD_HEADER.size:])
-        footer_start = self.size - tail
-        if summary_start == 0:
-            return "no summary section"
-        if not self.data_start <= summary_start <= footer_start:
-            return f"the footer points to a summary at {summary_start}, outside the file"
-        summary = self._read(summary_start, footer_start - summary_start)
-        if summary_crc and zlib.crc32(footer[:RECORD_HEADER.size + 16], zlib.crc32(summary)) != summary_crc:
-            return "summary CRC mismatch"
-        pos, indexes, stats = 0, [], None
-        try:
-            while pos < len(summary):
-                if pos + RECORD_HEADER.size > len(summary):
-                    raise McapFormatError("record header cut off")
-                op, length = RECORD_HEADER.unpack_from(summary, pos)
-                content = summary[pos + RECORD_HEADER.size:pos + RECORD_HEADER.size + length]
-                if len(content) < length:
-                    raise McapFormatError("record runs into the footer")
-                if op in (Op.SCHEMA, Op.CHANNEL):
-                    self._register(op, content)
-                elif op == Op.CHUNK_INDEX:
-                    indexes.append(rec.parse_chunk_index(content))
-                elif op == Op.STATISTICS:
-                    stats = rec.parse_statistics(content)
-                pos += RECORD_HEADER.size + length
-        except McapFormatError as e:
-            return f"unreadable summary record at offset {summary_start + pos}: {e}"
-        if stats is None:
-            return "the summary has no statistics"
-        if stats.message_count and not stats.channel_message_counts:
-            return "the statistics have no per-channel message counts"
-        self.statistics = stats
-        self.data_end = summary_start
-        for ci in indexes:
+        reason, summary = read_summary(self._read, self.size, self.data_start)
+        if summary is None:
+            return reason
+        for s in summary.schemas:
+            self.schemas.setdefault(s.id, s)
+        for c in summary.channels:
+            self.channels.setdefault(c.id, c)
+        if reason:  # a moved summary: its schemas and channels only
+            return reason
+        self.statistics = summary.statistics
+        self.data_end = summary.start
+        for ci in summary.chunk_indexes:
             offsets = ci.message_index_offsets
-            self._chunks[ci.offset] = _ChunkInfo(ci.offset + ci.length, set(offsets) or None, offsets)
+            self._chunks[ci.offset] = _ChunkInfo(ci.offset + ci.length, set(offsets) or None, offsets,
+                                                 checked=summary.crc_checked)
         if self._unregistered():  # rosbag2's noRepeatedChannels / noRepeatedSchemas: only in the chunks
             if not self._chunks:
                 self._find_chunks()
             self._register_from_chunks()
+        for info in self._chunks.values():  # an index naming a channel that does not exist is damaged:
+            if info.channel_set is not None and not info.channel_set <= self.channels.keys():
+                info.channel_set = None  # the chunk is walked
         return ""
 
     def _find_chunks(self):
@@ -235,7 +216,7 @@ class McapFile:
                 elif op in (Op.SCHEMA, Op.CHANNEL):
                     self._register(op, self._read(pos + RECORD_HEADER.size, length))
                 pos = end
-        except (_Corrupt, McapFormatError):
+        except _ERRORS:
             return  # blocks() reports it when it gets there
 
     # --- scan ------------------------------------------------------------------------------------
@@ -245,39 +226,48 @@ class McapFile:
         st = self.statistics
         counts = st.channel_message_counts
         lo, hi = None, None
-        pos, stopped_by, complete = self.data_start, "end of file", False
+        pos, walked, stopped_by, complete = self.data_start, [], "end of file", False
         while pos < self.size:
             try:
                 op, length, end = self._extent(pos, self.size)
+                self._check_unknown(op, walked, pos, self.size)
                 if op in (Op.DATA_END, Op.FOOTER):
-                    complete, stopped_by = True, "Data End record"
+                    complete, stopped_by = not self._gaps, "Data End record"
                     break
-                found = {}
+                found, records = {}, [pos]
                 if op in (Op.SCHEMA, Op.CHANNEL):
                     self._register(op, self._read(pos + RECORD_HEADER.size, length))
                 elif op == Op.MESSAGE:
-                    if length < _MESSAGE_PREFIX:
-                        raise _Corrupt(f"message record too short ({length} bytes)", pos)
-                    channel_id, _, t, _ = MESSAGE_FIELDS.unpack(self._read(pos + RECORD_HEADER.size, _MESSAGE_PREFIX))
+                    if length < MESSAGE_PREFIX:
+                        raise CorruptRecord(f"message record too short ({length} bytes)", pos)
+                    channel_id, _, t, _ = MESSAGE_FIELDS.unpack(self._read(pos + RECORD_HEADER.size, MESSAGE_PREFIX))
                     found = {channel_id: 1}
                     t_lo = t_hi = t
                 elif op == Op.CHUNK:
-                    found, end, t_lo, t_hi = self._scan_chunk(pos, length, end)
+                    found, end, t_lo, t_hi, records = self._scan_chunk(pos, length, end)
+                    walked = []
                 for channel_id, n in found.items():
                     counts[channel_id] = counts.get(channel_id, 0) + n
                 if found:
                     lo = t_lo if lo is None else min(lo, t_lo)
                     hi = t_hi if hi is None else max(hi, t_hi)
-            except (_Corrupt, McapFormatError) as e:
-                stopped_by = f"{e} at offset {pos}"
-                break
+            except _ERRORS as e:
+                damaged, resume = self._resync(walked, pos, self.size)
+                if resume is None:
+                    stopped_by = f"{e} at offset {pos}"
+                    break
+                self._gaps[damaged] = (resume, str(e))
+                walked, pos = [], resume
+                continue
+            walked += records
             pos = end
         if self._unregistered():
             self._register_from_chunks()
         st.message_count = sum(counts.values())
         st.start, st.end = lo or 0, hi or 0
         self.data_end = pos
-        self.recovery = Recovery(self.path, reason, st.message_count, pos, self.size, complete, stopped_by)
+        gaps = [(offset, resume, why) for offset, (resume, why) in sorted(self._gaps.items())]
+        self.recovery = Recovery(self.path, reason, st.message_count, pos, self.size, complete, stopped_by, gaps)
 
     def _unregistered(self):
         """Whether a channel with messages, or the schema of a known channel, has no record yet."""
@@ -292,23 +282,26 @@ class McapFile:
             if not self._unregistered():
                 return
             try:
-                for _ in self._chunk_messages(offset, self._chunk_header(offset, info.end - offset - RECORD_HEADER.size)):
+                head = chunk_header(self._read, offset, info.end - offset - RECORD_HEADER.size)
+                for _ in chunk_messages(chunk_records(self._read, offset, head, self.size), offset, self._register):
                     pass
-            except (_Corrupt, McapFormatError):
+            except _ERRORS:
                 continue
 
     def _scan_chunk(self, pos, length, end):
-        """(channel id -> count, offset after its indexes, first, last log time) of a chunk.
+        """(channel id -> count, offset after its indexes, first, last log time, offsets of the chunk
+        record and the index records read) of a chunk.
 
         Counts come from the Message Index records after it when they are whole and name known
-        channels; otherwise the chunk is decompressed and walked.
+        channels; otherwise the chunk is decompressed and walked (unknown if it cannot be read:
+        blocks() reports it).
         """
-        head = self._chunk_header(pos, length)
+        head = chunk_header(self._read, pos, length)
         counts, offsets, index_end, whole = {}, {}, end, False
         while index_end + RECORD_HEADER.size <= self.size:
             op, n = RECORD_HEADER.unpack(self._read(index_end, RECORD_HEADER.size))
-            if op != Op.MESSAGE_INDEX:
-                whole = True
+            if op != Op.MESSAGE_INDEX:  # whole when another record follows them
+                whole = op in OPCODES and index_end + RECORD_HEADER.size + n <= self.size
                 break
             if index_end + RECORD_HEADER.size + n > self.size:
                 break
@@ -320,58 +313,18 @@ class McapFile:
             offsets[channel_id] = index_end
             index_end += RECORD_HEADER.size + n
         if not (whole and counts and all(c in self.channels for c in counts)):
-            counts = {}
-            for channel_id, *_ in self._chunk_messages(pos, head):
-                counts[channel_id] = counts.get(channel_id, 0) + 1
-            index_end, offsets = end, {}
+            counts, index_end, offsets = {}, end, {}
+            try:
+                for channel_id, *_ in chunk_messages(chunk_records(self._read, pos, head, self.size), pos,
+                                                     self._register):
+                    counts[channel_id] = counts.get(channel_id, 0) + 1
+            except _ERRORS:
+                self._chunks[pos] = _ChunkInfo(end, None, {})
+                return {}, end, head.start, head.end, [pos]
         self._chunks[pos] = _ChunkInfo(end, set(counts), offsets, counts)
-        return counts, index_end, head.start, head.end
+        return counts, index_end, head.start, head.end, [pos] + sorted(offsets.values())
 
     # --- chunks ----------------------------------------------------------------------------------
-
-    def _chunk_header(self, pos, length):
-        try:
-            head = rec.parse_chunk_header(self._read(pos + RECORD_HEADER.size, min(length, _CHUNK_HEAD + 64)))
-        except McapFormatError:  # a compression name longer than 64 bytes, or a bad record
-            head = rec.parse_chunk_header(self._read(pos + RECORD_HEADER.size, length))
-        if head.records_offset + head.records_size > length:
-            raise _Corrupt(f"chunk records ({head.records_size} bytes) run past the chunk record", pos)
-        return head
-
-    def _chunk_records(self, pos, head):
-        """The decompressed, CRC-checked records of the chunk at ``pos``."""
-        data = self._read(pos + RECORD_HEADER.size + head.records_offset, head.records_size)
-        try:
-            records = decompress(head.compression, data, head.uncompressed_size)
-        except ValueError as e:
-            raise _Corrupt(f"chunk: {e}", pos) from None
-        if len(records) != head.uncompressed_size:
-            raise _Corrupt(f"chunk decompresses to {len(records)} bytes, its header says {head.uncompressed_size}", pos)
-        if head.crc and zlib.crc32(records) != head.crc:
-            raise _Corrupt(f"chunk CRC mismatch (stored {head.crc:#010x}, computed {zlib.crc32(records):#010x})", pos)
-        return records
-
-    def _chunk_messages(self, pos, head, records=None):
-        """(channel id, log time, payload start, payload end, record offset) of each message in a
-        chunk; Schema and Channel records met on the way are registered."""
-        records = self._chunk_records(pos, head) if records is None else records
-        i, n = 0, len(records)
-        unpack_head, unpack_msg = RECORD_HEADER.unpack_from, MESSAGE_FIELDS.unpack_from
-        while i < n:
-            if i + 9 > n:
-                raise _Corrupt(f"chunk: record header cut off at byte {i} of its {n} bytes", pos)
-            op, length = unpack_head(records, i)
-            end = i + 9 + length
-            if end > n:
-                raise _Corrupt(f"chunk: the record at byte {i} of its data runs past its end", pos)
-            if op == Op.MESSAGE:
-                if length < _MESSAGE_PREFIX:
-                    raise _Corrupt(f"chunk: message record at byte {i} is too short ({length} bytes)", pos)
-                channel_id, _, log_time, _ = unpack_msg(records, i + 9)
-                yield channel_id, log_time, i + 9 + _MESSAGE_PREFIX, end, i
-            elif op in (Op.SCHEMA, Op.CHANNEL):
-                self._register(op, records[i + 9:end])
-            i = end
 
     def chunk_message_count(self, offset, channel_ids=None):
         """Messages (on ``channel_ids``, or all) in the chunk at ``offset``; None if unknown."""
@@ -386,7 +339,7 @@ class McapFile:
                 try:
                     _, length, _ = self._extent(index_offset, self.size)
                     counts[channel_id] = rec.parse_message_index(self._read(index_offset + RECORD_HEADER.size, length))[1]
-                except (_Corrupt, McapFormatError):
+                except _ERRORS:
                     return None
             info.counts = counts
         return sum(n for c, n in info.counts.items() if channel_ids is None or c in channel_ids)
@@ -398,7 +351,54 @@ class McapFile:
             return None
         return ", ".join(sorted(self.channels[c].topic for c in info.channel_set if c in self.channels)) or None
 
+    def _message_indexes(self, info, channel_ids):
+        """{channel id: (k, 2) uint64 (log time, offset)} of a chunk's Message Index records, of the
+        selected channels when a CRC-checked summary lists the chunk's channels, else of them all;
+        None if one cannot be read or names another channel."""
+        out = {}
+        for channel_id, offset in info.index_offsets.items():
+            if info.checked and channel_ids is not None and channel_id not in channel_ids:
+                continue
+            try:
+                op, length, _ = self._extent(offset, self.size)
+                content = self._read(offset + RECORD_HEADER.size, length)
+                indexed_channel, count = rec.parse_message_index(content)
+            except _ERRORS:
+                return None
+            if op != Op.MESSAGE_INDEX or indexed_channel != channel_id:
+                return None
+            out[channel_id] = np.frombuffer(content, "<u8", 2 * count, 6).reshape(-1, 2)
+        return out
+
+    def _chunk_block(self, pos, head, channel_ids, lo, hi):
+        """(Block of the selected messages of the chunk at ``pos`` or None, how many fewer its records
+        hold than its message index lists)."""
+        if head.uncompressed_size and (head.end < lo or head.start >= hi):
+            return None, 0
+        info = self._chunks.get(pos)
+        if channel_ids is not None and info is not None and info.channel_set is not None \
+                and not (info.channel_set & channel_ids):
+            return None, 0
+        records = chunk_records(self._read, pos, head, self.size)
+        block, indexes, missing = None, None, 0
+        if info is not None and info.index_offsets and info.channel_set is not None:  # a sound index
+            indexes = self._message_indexes(info, channel_ids)
+            every = indexes is not None and len(indexes) == len(info.index_offsets)
+            block = None if indexes is None else indexed_block(records, pos, indexes, every, channel_ids, lo, hi)
+        if block is None:
+            block = walked_block(records, pos, self._register, channel_ids, lo, hi)
+            if indexes:  # records that the index points at but that are no messages (where no CRC tells)
+                listed = sum(int(np.count_nonzero((e[:, 0] >= lo) & (e[:, 0] < hi))) for c, e in indexes.items()
+                             if channel_ids is None or c in channel_ids)
+                missing = max(listed - len(block.channels), 0)
+        return block if block.channels else None, missing
+
     # --- iteration -------------------------------------------------------------------------------
+
+    def _next_chunk(self, pos):
+        """The offset of the first known chunk at or after ``pos``, None if there is none."""
+        k = bisect.bisect_left(self._chunk_offsets, pos)
+        return self._chunk_offsets[k] if k < len(self._chunk_offsets) else None
 
     def blocks(self, channel_ids=None, start_ns=None, end_ns=None, skip_errors=False, on_skip=None):
         """Yield a Block per chunk / lone message holding selected messages, in file order.
@@ -407,103 +407,62 @@ class McapFile:
         """
         lo = 0 if start_ns is None else start_ns
         hi = 2**64 if end_ns is None else end_ns
-        pos = self.data_start
+        pos, walked = self.data_start, []
         while pos < self.data_end:
-            k = bisect.bisect_left(self._chunk_offsets, pos)
-            next_chunk = self._chunk_offsets[k] if k < len(self._chunk_offsets) else None
-            extent_end = None
+            sound_end, gap = None, self._gaps.get(pos)
             try:
+                if gap is not None:
+                    raise CorruptRecord(gap[1], pos)
                 op, length, end = self._extent(pos, self.data_end)
+                self._check_unknown(op, walked, pos, self.data_end)
+                next_chunk = self._next_chunk(pos)
                 if next_chunk == pos and op != Op.CHUNK:
-                    raise _Corrupt(f"the chunk index points here, but the record has opcode {op:#04x}", pos)
-                if next_chunk is not None and pos < next_chunk < end:
-                    raise _Corrupt(f"a record of {length} bytes overlaps the indexed chunk at {next_chunk}", pos)
-                extent_end = end
+                    raise CorruptRecord(f"the chunk index points here, but the record has opcode {op:#04x}", pos)
+                while next_chunk is not None and pos < next_chunk < end:
+                    if is_chunk(self._read, next_chunk, self.data_end):
+                        raise CorruptRecord(f"a record of {length} bytes overlaps the chunk at {next_chunk}", pos)
+                    self._chunk_offsets.remove(next_chunk)  # the index is damaged, not the record
+                    next_chunk = self._next_chunk(pos)
                 if op == Op.DATA_END:
                     return
                 if op == Op.CHUNK:
-                    block = self._chunk_block(pos, length, channel_ids, lo, hi)
+                    walked = []
+                    head = chunk_header(self._read, pos, length)
+                    sound_end = end
+                    block, missing = self._chunk_block(pos, head, channel_ids, lo, hi)
+                    if missing:
+                        damage = BagError(f"chunk: its records hold {missing} fewer messages than its message "
+                                          f"index lists", file=self.path, topic=self.chunk_topics(pos), offset=pos)
+                        if not skip_errors:
+                            raise damage
+                        on_skip(Skipped(self.path, pos, damage.topic, missing, damage.what))
                     if block is not None:
                         yield block
                 elif op == Op.MESSAGE:
                     content = self._read(pos + RECORD_HEADER.size, length)
-                    if length < _MESSAGE_PREFIX:
-                        raise _Corrupt(f"message record too short ({length} bytes)", pos)
+                    if length < MESSAGE_PREFIX:
+                        raise CorruptRecord(f"message record too short ({length} bytes)", pos)
                     channel_id, _, log_time, _ = MESSAGE_FIELDS.unpack_from(content)
                     if (channel_ids is None or channel_id in channel_ids) and lo <= log_time < hi:
-                        yield Block(content, pos, False, [channel_id], [log_time], [_MESSAGE_PREFIX], [length], [0])
+                        yield Block(content, pos, False, [channel_id], [log_time], [MESSAGE_PREFIX], [length], [0])
                 elif op in (Op.SCHEMA, Op.CHANNEL):
                     self._register(op, self._read(pos + RECORD_HEADER.size, length))
-            except (_Corrupt, McapFormatError) as e:
+            except _ERRORS as e:
                 topic = self.chunk_topics(pos)
                 if not skip_errors:
                     raise BagError(str(e), file=self.path, topic=topic, offset=pos) from None
-                resume = extent_end if extent_end is not None else next((o for o in self._chunk_offsets if o > pos), None)
+                if sound_end is not None:  # what follows may still show that its length is damaged
+                    resume, walked = sound_end, [pos]
+                elif gap is not None:
+                    resume, walked = gap[0], []
+                else:
+                    limit = self._next_chunk(pos + 1)
+                    resume = self._resync(walked, pos, self.data_end if limit is None else limit)[1]
+                    resume, walked = limit if resume is None else resume, []
                 on_skip(Skipped(self.path, pos, topic, self.chunk_message_count(pos, channel_ids), str(e)))
                 if resume is None:
                     return
-                end = resume
-            pos = end
-
-    def _chunk_block(self, pos, length, channel_ids, lo, hi):
-        head = self._chunk_header(pos, length)
-        if head.uncompressed_size and (head.end < lo or head.start >= hi):
-            return None
-        info = self._chunks.get(pos)
-        if channel_ids is not None and info is not None and info.channel_set is not None \
-                and not (info.channel_set & channel_ids):
-            return None
-        records = self._chunk_records(pos, head)
-        if info is not None and info.index_offsets:
-            block = self._indexed_block(pos, info, records, channel_ids, lo, hi)
-            if block is not None:
-                return block if block.channels else None
-        block = Block(records, pos, True)
-        for channel_id, log_time, start, stop, offset in self._chunk_messages(pos, head, records):
-            if (channel_ids is None or channel_id in channel_ids) and lo <= log_time < hi:
-                block.channels.append(channel_id)
-                block.times.append(log_time)
-                block.starts.append(start)
-                block.ends.append(stop)
-                block.records.append(offset)
-        return block if block.channels else None
-
-    def _indexed_block(self, pos, info, records, channel_ids, lo, hi):
-        """The Block of a chunk located through its Message Index records, with numpy instead of a
-        walk over every record; None when an index entry does not point at a matching message
-        (the caller then walks the chunk, which reports what is wrong)."""
-        parts = []
-        for channel_id, offset in info.index_offsets.items():
-            if channel_ids is not None and channel_id not in channel_ids:
+                pos = resume
                 continue
-            try:
-                _, length, _ = self._extent(offset, self.size)
-                content = self._read(offset + RECORD_HEADER.size, length)
-                indexed_channel, count = rec.parse_message_index(content)
-                if indexed_channel != channel_id:
-                    return None
-            except (_Corrupt, McapFormatError):
-                return None
-            entries = np.frombuffer(content, "<u8", 2 * count, 6).reshape(-1, 2)  # (log_time, offset)
-            parts.append((np.full(len(entries), channel_id, dtype=np.int64), entries))
-        if not parts:
-            return Block(records, pos, True)
-        channels = np.concatenate([p[0] for p in parts])
-        entries = np.concatenate([p[1] for p in parts])
-        order = np.argsort(entries[:, 1], kind="stable")  # file order
-        channels, times, offsets = channels[order], entries[order, 0], entries[order, 1].astype(np.int64)
-        keep = (times >= lo) & (times < hi)
-        channels, times, offsets = channels[keep], times[keep], offsets[keep]
-        buf = np.frombuffer(records, np.uint8)
-        if len(offsets) and offsets.max() + RECORD_HEADER.size + _MESSAGE_PREFIX > len(buf):
-            return None
-        head = buf[offsets[:, None] + np.arange(RECORD_HEADER.size + _MESSAGE_PREFIX)]
-        lengths = head[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
-        ends = offsets + RECORD_HEADER.size + lengths
-        if not (np.all(head[:, 0] == Op.MESSAGE) and np.all(lengths >= _MESSAGE_PREFIX) and np.all(ends <= len(buf))
-                and np.array_equal(head[:, 9:11].copy().view("<u2")[:, 0], channels)
-                and np.array_equal(head[:, 15:23].copy().view("<u8")[:, 0], times)):
-            return None
-        starts = offsets + RECORD_HEADER.size + _MESSAGE_PREFIX
-        return Block(records, pos, True, channels.tolist(), times.tolist(), starts.tolist(), ends.tolist(),
-                     offsets.tolist())
+            walked.append(pos)
+            pos = end

@@ -14,6 +14,7 @@ from enum import IntEnum
 MAGIC = b"\x89MCAP0\r\n"
 RECORD_HEADER = struct.Struct("<BQ")
 MESSAGE_FIELDS = struct.Struct("<HIQQ")
+MESSAGE_INDEX_FIELDS = struct.Struct("<HI")  # channel_id, byte length of the (log_time, offset) entries
 CHUNK_FIELDS = struct.Struct("<QQQI")  # message_start_time, message_end_time, uncompressed_size, crc
 FOOTER_CONTENT = struct.Struct("<QQI")
 FOOTER_SIZE = RECORD_HEADER.size + FOOTER_CONTENT.size  # 29; then the 8 magic bytes
@@ -37,8 +38,19 @@ class Op(IntEnum):
     DATA_END = 0x0F
 
 
+OPCODES = frozenset(op.value for op in Op)
+
+
 class McapFormatError(ValueError):
     """A record whose content does not match its layout."""
+
+
+class CorruptRecord(Exception):
+    """A record that cannot be read, at file offset ``offset``."""
+
+    def __init__(self, what, offset):
+        super().__init__(what)
+        self.offset = offset
 
 
 # --- parsing --------------------------------------------------------------------------------------
@@ -206,10 +218,10 @@ def parse_statistics(buf):
 
 
 def parse_message_index(buf):
-    """(channel_id, number of entries) of a Message Index record."""
+    """(channel_id, number of entries) of a Message Index record, whose entries fill the rest of it."""
     c = Cursor(buf)
-    channel_id = c.u16("message index channel_id")
-    n = c.u32("message index records")
-    if n % 16 or n > c.end - c.pos:
-        raise McapFormatError(f"message index records: {n} bytes is not whole (u64, u64) entries inside the record")
+    channel_id, n = c.unpack(MESSAGE_INDEX_FIELDS, "message index fields")
+    if n % 16 or n != c.end - c.pos:
+        raise McapFormatError(f"message index records: {n} bytes are not the (u64, u64) entries filling the "
+                              f"{c.end - c.pos} bytes left in the record")
     return channel_id, n // 16
