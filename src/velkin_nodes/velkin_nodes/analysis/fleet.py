@@ -1,15 +1,17 @@
 """Fleet analysis: `velkin analyze` over many bags as one Dask job, on this machine or on a cluster.
 
-One task per bag (``analyse_for_fleet``) runs the single-bag analysis (commands.analyze.analyse_bag,
+One task per bag (``analyse_for_fleet``) runs the single-bag analysis (bag.analyse_bag,
 streaming the bag chunk by chunk with bounded memory) on a worker and sends back a small summary: the
 row of the fleet table, the bag's 20 lowest-σmin near-singular events, a histogram of σmin over its samples
-in the fixed bins ``SIGMA_BINS`` and, with --out, the bytes of its report files (written by the client as they
+in the fixed bins ``fleet_rows.SIGMA_BINS`` and, with --out, the bytes of its report files (written by the client as they
 arrive, so the workers need no shared file system for them). Samples never leave the worker. A bag that cannot be analysed comes back as {"path", "error"}; a worker that dies has its tasks
 rerun on the others by the Dask scheduler (up to ``distributed.scheduler.allowed-failures`` deaths per task).
 
 ``--workers N`` starts a LocalCluster of N single-threaded worker processes bound to 127.0.0.1 (its HTTP
 servers, the dashboard among them, on 127.0.0.1 with ports the system picks); ``--scheduler ADDRESS`` connects to a running cluster, whose workers must import velkin and read the
-bags at the same paths.
+bags at the same paths. A ``tls://`` scheduler is reached with Dask's own TLS security (mutual: the cluster checks
+this client's certificate, the client the cluster's), from ``--tls-ca-file/--tls-cert/--tls-key`` as ``dask
+scheduler`` and ``dask worker`` take them, else from Dask's ``distributed.comm.tls`` configuration.
 
 Dask's nanny starts worker processes with MALLOC_TRIM_THRESHOLD_=65536 (``distributed.nanny.pre-spawn-environ``).
 Setting it turns off glibc's dynamic mmap threshold, so every large numpy temporary is mapped and unmapped
@@ -27,70 +29,25 @@ import uuid
 from contextlib import contextmanager
 
 import dask.config
-import numpy as np
 from distributed import Client, LocalCluster, as_completed
+from distributed.security import Security
 
 from velkin_core.errors import VelkinError
 
-from .commands.analyze import analyse_bag
-from .commands.common import print_json
+from ..json_output import print_json
+from . import fleet_report
+from .bag import analyse_bag
+from .fleet_rows import SigmaHistogram, bag_row
 from .report import write_report
 
-SIGMA_BINS = np.logspace(-6, 1, 71)  # σmin histogram edges: 10 bins per decade, 1e-6 .. 10 (outside: end bins)
-WORST_EVENTS = 20  # lowest-σmin near-singular events kept per bag and across the fleet
 CONNECT_TIMEOUT = 10.0  # s to reach a --scheduler
 UNTRIMMED = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}  # see the module docstring
-
-
-class SigmaHistogram:
-    """Counts of σmin over every sample of a bag in the bins SIGMA_BINS.
-
-    ``add_metrics`` is RecordingAnalyzer's ``on_metrics`` hook: the metrics of each finalised sample, computed once
-    for the analysis, cost one numpy.histogram per chunk and no second evaluation."""
-
-    def __init__(self):
-        self.counts = np.zeros(len(SIGMA_BINS) - 1, dtype=np.int64)
-
-    def add_metrics(self, metrics):
-        s = np.asarray(metrics.sigma_min, dtype=float)
-        s = np.clip(s[np.isfinite(s)], SIGMA_BINS[0], SIGMA_BINS[-1])
-        self.counts += np.histogram(s, SIGMA_BINS)[0]
 
 
 def one_line(error):
     """An exception as one line: VelkinError messages as they are, others prefixed with their type."""
     text = str(error) if isinstance(error, VelkinError) else f"{type(error).__name__}: {error}"
     return " ".join(text.split())
-
-
-def bag_row(path, summary, info, histogram):
-    """The fleet's summary of one analysed bag (JSON-ready; the same values as single-bag `velkin analyze --json`)."""
-    d = summary.to_dict()
-    events = sorted(d["near_singular_events"], key=lambda e: e["sigma_min"])[:WORST_EVENTS]
-    notes = list(info["notes"]) + [f"recovered: {r}" for r in info["recovered"]]
-    if info["skipped_messages"]:
-        notes.append(f"{info['skipped_messages']} messages skipped")
-    row = {"path": path, "robot": d["robot"], "robot_source": info["robot_source"], "joint_topic": info["joint_topic"]}
-    for key in (
-        "samples",
-        "duration",
-        "manipulability_min",
-        "t_manipulability_min",
-        "sigma_min_min",
-        "t_sigma_min_min",
-        "condition_number_max",
-        "t_condition_number_max",
-        "sigma_threshold",
-        "near_singular_interval_count",
-        "near_singular_intervals",
-        "joint_velocity_max",
-    ):
-        row[key] = d[key]
-    row["near_singular_time"] = float(sum(b - a for a, b in d["near_singular_intervals"]))
-    row["notes"] = notes
-    row["worst_events"] = events
-    row["sigma_min_histogram"] = histogram.counts.tolist()
-    return row
 
 
 def analyse_for_fleet(path, robot, options, with_report):
@@ -149,13 +106,40 @@ class FleetProgress:
             sys.stderr.flush()
 
 
+def cluster_security(scheduler, ca_file=None, cert=None, key=None):
+    """The Dask Security for reaching ``scheduler``: None for tcp://, for tls:// the given PEM files (key defaults to
+    the cert file, as in Dask) or else Dask's distributed.comm.tls configuration. Raises VelkinError naming the option
+    when a file is missing or the options do not fit the address."""
+    given = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
+    tls = bool(scheduler) and scheduler.startswith("tls://")
+    if not tls:
+        if any(given.values()):
+            option = next(name for name, value in given.items() if value)
+            raise VelkinError(f"{option}: goes with --scheduler tls://ADDRESS, got --scheduler {scheduler!r}")
+        return None
+    for option, path in given.items():
+        if path and not os.path.isfile(path):
+            raise VelkinError(f"{option}: no such file {path!r} (expected a PEM file)")
+    if any(given.values()):
+        if not (ca_file and cert):
+            raise VelkinError("--tls-ca-file and --tls-cert: both are needed for a tls:// scheduler (and --tls-key "
+                              f"unless the key is in the certificate file), got {', '.join(n for n, v in given.items() if v)}")
+        return Security(tls_ca_file=ca_file, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
+    security = Security()  # Dask's distributed.comm.tls configuration
+    if not (security.tls_ca_file and security.tls_client_cert):
+        raise VelkinError(f"--scheduler {scheduler}: a tls:// cluster needs this client's certificates: --tls-ca-file, "
+                          "--tls-cert, --tls-key (or Dask's distributed.comm.tls configuration)")
+    return security
+
+
 @contextmanager
-def fleet_client(workers=None, scheduler=None):
-    """A dask.distributed Client: connected to ``scheduler``, else to a new LocalCluster of ``workers`` processes
-    (default: the number of cores), single-threaded, everything on 127.0.0.1. Both are closed on exit."""
+def fleet_client(workers=None, scheduler=None, security=None):
+    """A dask.distributed Client: connected to ``scheduler`` (with ``security``, see cluster_security), else to a new
+    LocalCluster of ``workers`` processes (default: the number of cores), single-threaded, everything on 127.0.0.1.
+    Both are closed on exit."""
     if scheduler:
         try:
-            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT, security=security)
         except (OSError, ValueError, TypeError) as e:
             raise VelkinError(f"--scheduler: cannot connect to {scheduler!r}: {e}") from None
         with client:
@@ -182,8 +166,6 @@ def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None)
     ``robot``: one Robot for every bag, or None for each bag's recorded description. ``report_dir``: each bag's
     report is written there as soon as its row arrives (fleet_report.write_bag_report), so the client never holds
     more than one bag's report files."""
-    from .fleet_report import write_bag_report
-
     sizes = [bag_bytes(p) for p in paths]
     job = uuid.uuid4().hex[:8]
     futures = [
@@ -202,7 +184,7 @@ def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None)
         futures[k] = None
         rows[k]["bytes"] = sizes[k]
         if report_dir is not None and "report_files" in rows[k]:
-            write_bag_report(report_dir, k, rows[k])
+            fleet_report.write_bag_report(report_dir, k, rows[k])
         if progress is not None:
             progress.advance(sizes[k], "error" in rows[k])
     return rows
@@ -211,11 +193,10 @@ def analyse_fleet(paths, robot, options, client, report_dir=None, progress=None)
 def run_fleet(paths, robot, options, args):
     """`velkin analyze` with several bags: the job on Dask, then the table, --json or --out. Exit status 1 when a bag
     failed."""
-    from . import fleet_report
-
+    security = cluster_security(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
     progress = FleetProgress(len(paths), sum(bag_bytes(p) for p in paths), not args.quiet)
     try:
-        with fleet_client(args.workers, args.scheduler) as client:
+        with fleet_client(args.workers, args.scheduler, security) as client:
             rows = analyse_fleet(paths, robot, options, client, report_dir=args.out, progress=progress)
     finally:
         progress.close()
