@@ -34,6 +34,16 @@ def write_bag(path, msgs, compression="zstd"):
     return mcap_file
 
 
+def bag_with_chunks(bag_dir, make_joint_states):
+    """(storage file, its chunk_times, its bytes) of a bag of 300 JointStates."""
+    mcap_file = write_bag(bag_dir, make_joint_states(300)[0])
+    return mcap_file, chunk_times(mcap_file), bytearray(mcap_file.read_bytes())
+
+
+def all_but(lost):
+    return [1_000 + k for k in range(300) if 1_000 + k not in lost]
+
+
 def chunk_times(mcap_file):
     """(start offset, end offset, set of log times) per chunk."""
     with open(mcap_file, "rb") as f:
@@ -74,11 +84,8 @@ def test_a_message_index_entry_pointing_outside_its_chunk(bag_dir, make_joint_st
 
 @pytest.mark.parametrize("change", ["insert", "delete"])
 def test_bytes_inserted_or_deleted_in_a_chunk_cost_that_chunk_only(bag_dir, make_joint_states, change):
-    msgs, _, _ = make_joint_states(300)
-    mcap_file = write_bag(bag_dir, msgs)
-    chunks = chunk_times(mcap_file)
+    mcap_file, chunks, raw = bag_with_chunks(bag_dir, make_joint_states)
     start, end, lost = chunks[3]
-    raw = bytearray(mcap_file.read_bytes())
     middle = (start + end) // 2
     if change == "insert":
         raw[middle:middle] = b"\x00\x01\x02"
@@ -92,24 +99,19 @@ def test_bytes_inserted_or_deleted_in_a_chunk_cost_that_chunk_only(bag_dir, make
         with pytest.raises(BagError, match=rf"offset {start}: "):
             list(bag.raw_messages())
     got, skipped = log_times(mcap_file, skip_errors=True)
-    assert got == [1_000 + k for k in range(300) if 1_000 + k not in lost]
-    assert skipped[0].offset == start
+    assert got == all_but(lost) and skipped[0].offset == start
     assert len(read_joint_states(mcap_file, skip_errors=True)["q"]) == 300 - len(lost)
 
 
 def test_a_damaged_chunk_length_costs_that_chunk_only_without_a_summary(bag_dir, tmp_path, make_joint_states):
-    msgs, _, _ = make_joint_states(300)
-    mcap_file = write_bag(bag_dir, msgs)
-    chunks = chunk_times(mcap_file)
+    mcap_file, chunks, raw = bag_with_chunks(bag_dir, make_joint_states)
     start, _, lost = chunks[2]
-    raw = bytearray(mcap_file.read_bytes())
     cut = tmp_path / "killed.mcap"  # as a killed recording leaves it: no summary, so nothing indexes the chunks
     raw = raw[:chunks[-1][1]]
     raw[start + 1:start + 9] = (2**40).to_bytes(8, "little")  # its length
     cut.write_bytes(bytes(raw))
     got, skipped = log_times(cut, skip_errors=True)
-    assert got == [1_000 + k for k in range(300) if 1_000 + k not in lost]
-    assert [s.offset for s in skipped] == [start]
+    assert got == all_but(lost) and [s.offset for s in skipped] == [start]
 
 
 def test_a_damaged_message_outside_chunks_costs_that_message_only(tmp_path, make_joint_states):
