@@ -139,8 +139,9 @@ def indexed_block(records, pos, indexes, every, channel_ids, lo, hi):
             and np.array_equal(head[:, 15:23].copy().view("<u8")[:, 0], times)):
         return None
     after, before = np.concatenate([[0], ends]), np.concatenate([offsets, [n]])
-    if every and not all(_no_message_in(records, a, b) for a, b in zip(after[after != before],
-                                                                       before[after != before])):
+    between = after != before
+    if every and not all(_no_message_in(records, a, b) for a, b in zip(after[between].tolist(),
+                                                                       before[between].tolist())):
         return None
     keep = (times >= lo) & (times < hi)
     if channel_ids is not None:
