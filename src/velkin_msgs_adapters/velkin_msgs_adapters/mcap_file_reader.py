@@ -95,6 +95,8 @@ class McapFile:
         self._f.close()
 
     def _read(self, offset, n):
+        if offset >= self.size:  # where a damaged index may point: nothing
+            return b""
         self._f.seek(offset)
         return self._f.read(n)
 
@@ -152,16 +154,16 @@ class McapFile:
 
     def _resync(self, walked, pos, limit):
         """(offset of the damaged record, offset to resume at or None) after the unreadable record
-        at ``pos``: the first plausible record (mcap_resync) before ``limit``. ``walked``: offsets
+        at ``pos``: the first plausible record (mcap_resync) that begins before ``limit``. ``walked``: offsets
         of the records read since the last chunk (or the last resume), in order. A chunk is looked
         for from right after the first of them (a damaged length misplaces every record after it,
         and a chunk's layout does not occur by chance inside another record); one found inside
         a walked record's extent shows that record is the damaged one. In a file without chunks,
         a message is looked for from right after ``pos``."""
         if self._chunks or not self.channels:
-            found = find_record(self._read, walked[0] + 1 if walked else pos + 1, limit)
+            found = find_record(self._read, walked[0] + 1 if walked else pos + 1, self.data_end, before=limit)
         else:
-            found = find_record(self._read, pos + 1, limit, set(self.channels))
+            found = find_record(self._read, pos + 1, self.data_end, set(self.channels), before=limit)
         if found is None or found > pos:
             return pos, found
         return walked[bisect.bisect_left(walked, found) - 1], found

@@ -58,19 +58,19 @@ def _messages(arr, base, end, channels, read):
     return at[:0]
 
 
-def find_record(read, start, end, channels=None):
+def find_record(read, start, end, channels=None, before=None):
     """File offset of the first plausible Chunk record (or, given channel ids, Message record on one
-    of them) at or after ``start`` that ends by ``end``; None if there is none. ``read(offset, n)``
-    returns the file's bytes."""
-    pos = start
-    while pos < end:
+    of them) at or after ``start`` and before ``before`` (default: ``end``) that ends by ``end``;
+    None if there is none. ``read(offset, n)`` returns the file's bytes."""
+    pos, before = start, end if before is None else min(before, end)
+    while pos < before:
         arr = np.frombuffer(read(pos, min(_WINDOW + _CHUNK_PREFIX, end - pos)), np.uint8)
         hits = [_chunks(arr, pos, end)]
         if channels:
             hits.append(_messages(arr, pos, end, channels, read))
         first = min((int(h[0]) for h in hits if len(h)), default=None)
         if first is not None and first < _WINDOW:
-            return pos + first
+            return pos + first if pos + first < before else None
         pos += _WINDOW
     return None
 

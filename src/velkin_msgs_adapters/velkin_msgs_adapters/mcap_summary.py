@@ -15,6 +15,8 @@ from .mcap_records import MAGIC, RECORD_HEADER, McapFormatError, Op
 
 NO_FOOTER = "no footer (file truncated or still being written)"
 _SUMMARY_OFFSET = RECORD_HEADER.size + 17  # a Summary Offset record: group opcode, start, length
+_DATA_RECORDS = frozenset((Op.HEADER, Op.FOOTER, Op.MESSAGE, Op.CHUNK, Op.MESSAGE_INDEX, Op.ATTACHMENT, Op.METADATA,
+                           Op.DATA_END))
 
 
 @dataclass
@@ -71,6 +73,8 @@ def _summary_at(read, summary_start, footer, size, data_start):
             content = summary[pos + RECORD_HEADER.size:pos + RECORD_HEADER.size + length]
             if len(content) < length:
                 raise McapFormatError("record runs into the footer")
+            if op in _DATA_RECORDS:  # where the footer points is not the summary
+                raise McapFormatError(f"a {Op(op).name} record, which belongs to the data section")
             if op == Op.SCHEMA:
                 found.schemas.append(rec.parse_schema(content))
             elif op == Op.CHANNEL:
