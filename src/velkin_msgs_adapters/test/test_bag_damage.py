@@ -95,7 +95,7 @@ def test_bytes_inserted_or_deleted_in_a_chunk_cost_that_chunk_only(bag_dir, make
     with BagReader(mcap_file) as bag:
         (rec,) = bag.recovered  # every offset after the change moved: the summary is not used
         assert "bytes inserted or deleted" in rec.reason and start < rec.gaps[0][0] < chunks[4][0]
-        assert "passed over" in str(rec)
+        assert rec.complete and rec.lost_bytes == rec.gaps[0][1] - rec.gaps[0][0] and "passed over" in str(rec)
         with pytest.raises(BagError, match=rf"offset {start}: "):
             list(bag.raw_messages())
     got, skipped = log_times(mcap_file, skip_errors=True)
@@ -112,6 +112,10 @@ def test_a_damaged_chunk_length_costs_that_chunk_only_without_a_summary(bag_dir,
     cut.write_bytes(bytes(raw))
     got, skipped = log_times(cut, skip_errors=True)
     assert got == all_but(lost) and [s.offset for s in skipped] == [start]
+    with BagReader(cut) as bag:
+        (rec,) = bag.recovered
+        (gap,) = rec.gaps
+        assert not rec.complete and gap[:2] == (start, chunks[3][0]) and rec.lost_bytes == gap[1] - gap[0]
 
 
 def test_a_damaged_message_outside_chunks_costs_that_message_only(tmp_path, make_joint_states):

@@ -15,6 +15,8 @@ they are there (checked against the records they point at), else by walking its 
 A record that cannot be read raises BagError with the file and offset, or, with skip_errors, is
 reported to ``on_skip`` and passed over: to the end of a chunk whose extent is sound, else to the
 next chunk that is indexed, found by the scan or found by the resync search, whichever is first.
+Messages that a chunk's index lists but its records do not hold (damage that no CRC covers) are
+reported the same way.
 
 No declared length is trusted for an allocation larger than the file: a record must end inside
 the file, and a chunk's uncompressed size is allocated at once only up to the file's size.
@@ -234,7 +236,7 @@ class McapFile:
                 op, length, end = self._extent(pos, self.size)
                 self._check_unknown(op, walked, pos, self.size)
                 if op in (Op.DATA_END, Op.FOOTER):
-                    complete, stopped_by = not self._gaps, "Data End record"
+                    complete, stopped_by = True, "Data End record"
                     break
                 found, records = {}, [pos]
                 if op in (Op.SCHEMA, Op.CHANNEL):
