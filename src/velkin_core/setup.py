@@ -51,6 +51,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['numpy', 'numba', 'PyYAML'],
+    # Optional: profile jerk_limited (velkin_core.jerk_limited) imports ruckig when it plans; without it, a VelkinError.
+    extras_require={'jerk_limited': ['ruckig']},
     cmdclass={'build_py': build_py_with_kernels},
     zip_safe=True,
     maintainer='velkin developers',

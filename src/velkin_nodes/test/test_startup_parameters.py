@@ -43,6 +43,8 @@ REFUSED = [
     ("twist_resolver", ["-p", "robot:=ur6"], "robot", ["'ur6'", "not a built-in robot"]),
     ("jacobian_server", [*UR5E, "-p", "tip_link:=nowhere"], "robot", ["tip_link='nowhere'", "nowhere"]),
     ("jacobian_server", [*UR5E, "-p", "frame:=world"], "frame", ["'world'", "['base', 'tool', 'space']"]),
+    ("twist_resolver", [*UR5E, "-p", "robot_description_updates:=sometimes"], "robot_description_updates",
+     ["'sometimes'", "when_idle", "never", "always"]),
     ("jacobian_server", [*UR5E, "-p", "sigma_min_warn:=abc"], "sigma_min_warn", ["'abc'", "a number"]),
     ("jacobian_server", [*UR5E, "-p", "sigma_min_error:=0.1"], "sigma_min_error", ["0.1", "sigma_min_warn"]),
     ("jacobian_server", [*UR5E, "-p", "condition_warn:=0.5"], "condition_warn", ["0.5", "out of range"]),
@@ -52,8 +54,21 @@ REFUSED = [
     ("trajectory_generator", [*UR5E, "-p", "profile:=bang"], "profile", ["'bang'", "cubic"]),
     ("trajectory_generator", [*UR5E, "-p", "duration:=-1"], "duration", ["-1.0", "out of range"]),
     ("trajectory_generator", [*UR5E, "-p", "rate:=[1,2]"], "rate", ["[1, 2]", "a number"]),
+    ("trajectory_generator", [*UR5E, "-p", "max_jerk:=0"], "max_jerk", ["0.0", "out of range", "[0.001, 100000.0]"]),
+    ("trajectory_generator", [*UR5E, "-p", "max_jerk:=-10"], "max_jerk", ["-10.0", "out of range"]),
+    ("trajectory_generator", [*UR5E, "-p", "max_jerk:=abc"], "max_jerk", ["'abc'", "a number in [0.001, 100000.0]"]),
     ("bag_recorder", ["-p", "max_bag_size:=1.5"], "max_bag_size", ["1.5", "an integer"]),
     ("bag_recorder", ["-p", "compression:=gzip"], "compression", ["'gzip'", "zstd"]),
+    ("sim_arm", [*UR5E, "-p", "command_interface:=torque"], "command_interface", ["'torque'", "['velocity', 'position', 'effort', 'trajectory']"]),
+    ("sim_arm", [*UR5E, "-p", "servo_bandwidth:=100.0"], "physics_rate", ["servo_bandwidth 100.0 Hz needs physics_rate >= 2000"]),
+    ("sim_arm", [*UR5E, "-p", "initial_positions:=[0.0,1.0]"], "initial_positions", ["[0.0, 1.0]", "expected 6 values"]),
+    ("sim_arm", [*UR5E, "-p", "initial_positions:=[0,0,0,0,0,7]"], "initial_positions", ["'wrist_3_joint' at 7.0 is beyond its limits"]),
+    ("sim_arm", [*UR5E, "-p", "p_gains:=[1.0,-1.0,1.0,1.0,1.0,1.0]"], "p_gains", [">= 0"]),
+    ("sim_arm", [*UR5E, "-p", "gravity:=[0.0,9.81]"], "gravity", ["3 values"]),
+    # Models that cannot be simulated: without inertia; one MuJoCo's URDF compiler reads otherwise than velkin.
+    ("sim_arm", ["-p", "robot:=elbow"], "robot", ["'elbow'", "cannot simulate the robot", "no inertial parameters"]),
+    ("sim_arm", ["-p", "robot:=ur5e_without_wrist_3_limits.urdf"], "robot",  # the fixture's file, in the cwd
+     ["cannot simulate the robot", "disagree: joint 'wrist_3_joint': position limits [0, 0] in velkin's model, none in MuJoCo's"]),
 ]
 
 # (node, parameters file body, parameter named, text the message must contain)
@@ -61,6 +76,7 @@ REFUSED_FROM_FILE = [
     ("twist_resolver", "robot: ur5e\n    stop_time: abc", "stop_time", ["'abc'", "a number"]),
     ("jacobian_server", "robot: ur5e\n    visualization_period: -1.0", "visualization_period", ["-1.0", "out of range"]),
     ("wrench_to_torque", "robot: elbow\n    gravity_compensation: true", "gravity_compensation", ["inertial"]),
+    ("trajectory_generator", "robot: ur5e\n    profile: jerk_limited\n    max_jerk: 0.0", "max_jerk", ["0.0", "out of range"]),
     ("twist_resolver", "robot: ur5e\n    integrate: true\n    initial_positions: [0, 1]", "initial_positions", ["expected 6 values"]),
 ]
 
@@ -98,7 +114,7 @@ def assert_refused(result, node, name, texts):
         assert text in lines[0], (text, lines[0])
 
 
-def test_refused_at_start_one_line_exit_2(tmp_path, ros_domain_id):
+def test_refused_at_start_one_line_exit_2(tmp_path, ros_domain_id, ur5e_without_wrist_3_limits):
     results = run_all([(node, args) for node, args, _, _ in REFUSED], tmp_path, ros_domain_id)
     failures = []
     for (node, args, name, texts), result in zip(REFUSED, results):
@@ -170,7 +186,7 @@ def test_gravity_needs_inertia_at_run_time_too(harness):
 
 @pytest.mark.parametrize("value", ["abc", 1e9])
 def test_refused_at_start_in_process_raises_a_parameter_error(harness, value):
-    from velkin_nodes.node_common import ParameterError
+    from velkin_nodes.node.parameters import ParameterError
 
     with pytest.raises(ParameterError, match="parameter rate="):
         harness.start(TwistResolver, robot="ur5e", rate=value)

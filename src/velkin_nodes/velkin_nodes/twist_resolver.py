@@ -42,7 +42,10 @@ from velkin_msgs_adapters.diagnostics import diagnostic_array, diagnostic_status
 from velkin_msgs_adapters.geometry import twist_stamped_to_array, twist_to_array
 from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
-from .node_common import DEFAULT_QOS, VelkinNode, frame_name, run_node
+from .node.base import VelkinNode
+from .node.executable import run_node
+from .node.input_accounting import frame_name
+from .node.qos import DEFAULT_QOS
 
 # status -> diagnostic level; "timed_out" (no fresh command: stopped) is the normal idle state.
 STATUS_LEVELS = {"ok": "OK", "damped": "WARN", "limited": "WARN", "scaled": "WARN", "timed_out": "OK", "stopping": "OK",
@@ -300,6 +303,10 @@ class TwistResolver(VelkinNode):
             self.pub_joint_states.publish(self._stamped(self._state_msg))
         self.q = np.minimum(np.maximum(self.q + self.qdot * self.dt, self.robot.lower), self.robot.upper)  # clipped
         self.q_time = time.monotonic()
+
+    def command_live(self):
+        """A command moves the arm: fresh, or ramping down after its timeout (model updates wait, node.model_source)."""
+        return self.current_command(time.monotonic())[0] is not None
 
     def current_command(self, now):
         """(twist, frame, status) to resolve now: the fresh command, a ramp to zero, or None (stopped)."""
