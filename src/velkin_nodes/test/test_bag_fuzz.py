@@ -39,7 +39,7 @@ CASES = 42  # mutated copies of each of the 7 source bags
 SLOW_EVERY = 3  # `velkin analyze` (the slowest entry point) runs on every third case, so does
 # read_joint_states without joint names, one case later
 DEADLINE_S = 120.0  # per case, for hangs: generous on a loaded machine, not a measurement
-ALLOCATION_LIMIT = 64 << 20  # bytes; a normal read of these ~40-100 KB bags peaks near 1 MB
+ALLOCATION_LIMIT = 64 << 20  # bytes; a normal read of these 15-40 KB bags peaks near 1 MB
 JS, WRENCH = "sensor_msgs/msg/JointState", "geometry_msgs/msg/WrenchStamped"
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 UR5E = load_robot("ur5e")
