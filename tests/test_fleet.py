@@ -1,7 +1,8 @@
 """`velkin analyze` over several bags: a fleet job on a real Dask cluster, bag by bag equal to single-bag runs.
 
-Six small bags, written by velkin's BagWriter and by rosbags, in nested directories: four analysable (the robot
-from their recorded /robot_description), one corrupt, one without a robot description. The cluster is a real
+Seven bags, written by velkin's BagWriter and by rosbags, in nested directories: five analysable (the robot
+from their recorded /robot_description; one of 35,000 samples with 4 KiB zeroed inside a chunk), one corrupt, one
+without a robot description. The cluster is a real
 LocalCluster of two worker processes, or a scheduler and workers started with the `dask` command line.
 """
 
@@ -18,6 +19,7 @@ from contextlib import redirect_stderr, redirect_stdout
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -46,7 +48,11 @@ ROW_KEYS = (
     "near_singular_intervals",
     "joint_velocity_max",
     "joint_topic",
+    "skipped_messages",
+    "skipped",
+    "lost_bytes",
 )
+DAMAGED_SAMPLES = 35_000
 
 
 def motion(N, wrist_from, wrist_to, T=3.0):
@@ -90,9 +96,24 @@ def rosbags_bag(path, N, wrist_from, wrist_to, description=True):
     return str(path)
 
 
+def zero_4kib_in_a_chunk(bag):
+    """Zero 4 KiB inside the chunk in the middle of the bag's .mcap file; returns the messages that chunk held."""
+    [path] = list(bag.glob("*.mcap"))
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        chunks = reader.get_summary().chunk_indexes
+        times = [m.log_time for _, _, m in reader.iter_messages()]
+    chunk = chunks[len(chunks) // 2]
+    data = bytearray(path.read_bytes())
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[middle - 2048:middle + 2048] = bytes(4096)
+    path.write_bytes(bytes(data))
+    return sum(chunk.message_start_time <= t <= chunk.message_end_time for t in times)
+
+
 @pytest.fixture(scope="module")
 def fleet(tmp_path_factory):
-    """root/ holding six bags; ``good`` the four analysable ones."""
+    """root/ holding seven bags; ``good`` the five analysable ones (``damaged`` among them)."""
     root = tmp_path_factory.mktemp("fleet")
     (root / "shift2").mkdir()
     good = [
@@ -107,11 +128,15 @@ def fleet(tmp_path_factory):
         f.unlink()
     (root / "tmp_loose").rmdir()
     good.append(str(loose))
+    damaged = velkin_bag(root / "damaged", DAMAGED_SAMPLES, 0.3, 0.8)
+    good.append(damaged)
+    in_damaged_chunk = zero_4kib_in_a_chunk(root / "damaged")
     corrupt = root / "shift2" / "corrupt"
     corrupt.mkdir()
     (corrupt / "corrupt_0.mcap").write_bytes(b"\x89MCAP0\r\n" + os.urandom(4000))
     nodesc = rosbags_bag(root / "nodesc", 300, 0.1, 0.2, description=False)
-    return {"root": str(root), "good": good, "corrupt": str(corrupt), "nodesc": nodesc}
+    return {"root": str(root), "good": good, "corrupt": str(corrupt), "nodesc": nodesc, "damaged": damaged,
+            "in_damaged_chunk": in_damaged_chunk}
 
 
 def analyse(capsys, *argv):
@@ -148,8 +173,12 @@ def check_rows_equal_singles(d, fleet, singles):
         for key in ROW_KEYS:
             assert rows[path][key] == single[key], (path, key)
         assert rows[path]["near_singular_interval_count"] == single["near_singular_interval_count"]
-    assert d["totals"]["bags"] == 6 and d["totals"]["failed"] == 2
-    assert d["totals"]["samples"] == sum(singles[p]["samples"] for p in fleet["good"]) == 1500 + 1200 + 900 + 600
+    assert d["totals"]["bags"] == 7 and d["totals"]["failed"] == 2
+    damaged = singles[fleet["damaged"]]
+    assert damaged["skipped_messages"] == fleet["in_damaged_chunk"] > 0  # the damaged chunk, and only it
+    assert damaged["samples"] + damaged["skipped_messages"] == DAMAGED_SAMPLES
+    assert d["totals"]["samples"] == sum(singles[p]["samples"] for p in fleet["good"])
+    assert d["totals"]["samples"] == 1500 + 1200 + 900 + 600 + DAMAGED_SAMPLES - damaged["skipped_messages"]
 
 
 def test_bag_arguments_expand_directories_globs_and_files(fleet):
@@ -217,6 +246,8 @@ def test_local_cluster_rows_equal_single_bag_runs(fleet, singles, local_run):
         assert b["near_singular_time"] == pytest.approx(expected, abs=1e-12)
     assert d["totals"]["near_singular_time"] == pytest.approx(sum(b["near_singular_time"] for b in good))
     assert d["totals"]["duration"] == pytest.approx(sum(b["duration"] for b in good))
+    damaged = singles[fleet["damaged"]]
+    assert d["totals"]["skipped_messages"] == damaged["skipped_messages"] > 0  # the damaged chunk, said in the totals
     hist = d["sigma_min_histogram"]
     assert len(hist["edges"]) == len(hist["counts"]) + 1 and sum(hist["counts"]) == d["totals"]["samples"]
 
@@ -246,7 +277,7 @@ def test_out_writes_fleet_files_and_one_report_per_bag(capsys, fleet, local_run,
         data = (out_dir / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and f"({name})" in md
     reports = sorted(out_dir.glob("bags/*/report.md"))
-    assert len(reports) == 4
+    assert len(reports) == 5
     for r in reports:
         assert "## Singularities" in r.read_text()
         assert all((r.parent / p).stat().st_size > 1000 for p in ("singularity.png", "joints.png", "tool_path.png"))
@@ -257,7 +288,7 @@ def test_out_writes_fleet_files_and_one_report_per_bag(capsys, fleet, local_run,
     assert (out_dir / "bags" / "000_arm1" / "report.md").read_text() == (tmp_path / "single" / "report.md").read_text()
 
 
-def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, monkeypatch):
+def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, singles, monkeypatch):
     class Terminal(io.StringIO):
         def isatty(self):
             return True
@@ -269,13 +300,15 @@ def test_readable_table_worst_first_and_progress_on_a_terminal(capsys, fleet, mo
     out = capsys.readouterr().out
     assert code == 1
     lines = out.splitlines()
-    assert lines[0].startswith("fleet: 6 bags (1 failed), 4500 samples")
+    skipped = singles[fleet["damaged"]]["skipped_messages"]
+    assert lines[0].startswith(f"fleet: 7 bags (1 failed), {4500 + DAMAGED_SAMPLES - skipped} samples")
+    assert lines[0].endswith(f", {skipped} messages skipped in damaged chunks")
     order = [next(i for i, line in enumerate(lines) if line.startswith(p)) for p in fleet["good"]]
     # arm1 crosses q5 = 0, arm3 ends 0.02 rad from it, arm4 starts 0.05 from it, arm2 stays >= 0.2 away
     assert order[0] < order[2] < order[3] < order[1]
     assert "failed:" in out and fleet["corrupt"] in out.split("failed:")[1]
     assert any(line.startswith(fleet["nodesc"]) for line in lines)
-    assert "6/6 bags" in fake.getvalue() and " MB" in fake.getvalue()
+    assert "7/7 bags" in fake.getvalue() and " MB" in fake.getvalue()
 
 
 def test_worker_killed_mid_job_is_retried_and_the_result_complete(fleet, singles):

@@ -263,7 +263,7 @@ def analyse_bag(path, robot, options, progress=False, on_metrics=None):
             "notes": notes + ([w_note] if w_note else []),
             "messages_in_bag": reader.topics[topic].count,
             "recovered": [str(r) for r in reader.recovered],
-            "lost_bytes": sum(r.file_bytes - r.readable_bytes for r in reader.recovered if not r.complete),
+            "lost_bytes": sum(r.lost_bytes for r in reader.recovered),
             "skipped_messages": sum(s.messages or 0 for s in skipped),
             "skipped": [f"{s.file}: {s.topic or ''} offset {s.offset}: {s.reason}" for s in skipped[:20]],
         }

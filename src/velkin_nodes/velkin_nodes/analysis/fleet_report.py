@@ -32,6 +32,9 @@ ENTRY_KEYS = (
     "near_singular_intervals",
     "near_singular_time",
     "joint_velocity_max",
+    "skipped_messages",
+    "skipped",
+    "lost_bytes",
     "notes",
     "bytes",
     "report",
@@ -71,6 +74,7 @@ def fleet_result(rows, sigma_threshold):
             "samples": sum(r["samples"] for r in ok),
             "duration": float(sum(r["duration"] for r in ok)),
             "near_singular_time": float(sum(r["near_singular_time"] for r in ok)),
+            "skipped_messages": sum(r["skipped_messages"] for r in ok),
         },
         "sigma_threshold": sigma_threshold,
         "worst_events": events,
@@ -81,9 +85,10 @@ def fleet_result(rows, sigma_threshold):
 def _totals_line(result):
     t = result["totals"]
     failed = f" ({t['failed']} failed)" if t["failed"] else ""
+    skipped = f", {t['skipped_messages']} messages skipped in damaged chunks" if t["skipped_messages"] else ""
     return (
         f"{t['bags']} bags{failed}, {t['samples']} samples over {t['duration']:.3f} s, "
-        f"{t['near_singular_time']:.3f} s near-singular (sigma_min < {result['sigma_threshold']:g})"
+        f"{t['near_singular_time']:.3f} s near-singular (sigma_min < {result['sigma_threshold']:g}){skipped}"
     )
 
 

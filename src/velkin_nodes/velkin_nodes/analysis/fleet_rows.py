@@ -48,6 +48,8 @@ def bag_row(path, summary, info, histogram):
     ):
         row[key] = d[key]
     row["near_singular_time"] = float(sum(b - a for a, b in d["near_singular_intervals"]))
+    for key in ("skipped_messages", "skipped", "lost_bytes"):  # what a damaged bag cost, as single-bag --json says
+        row[key] = info[key]
     row["notes"] = notes
     row["worst_events"] = events
     row["sigma_min_histogram"] = histogram.counts.tolist()

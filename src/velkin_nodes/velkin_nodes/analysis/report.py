@@ -171,7 +171,7 @@ def markdown(summary, robot, info):
         out += ["## What could not be read", ""]
         out += [f"- recovered: {r}" for r in info["recovered"]]
         if info["lost_bytes"]:
-            out += [f"- {info['lost_bytes']} bytes at the end of the recording could not be read"]
+            out += [f"- {info['lost_bytes']} bytes could not be read (damaged ranges passed over, and any unreadable end)"]
         if info["skipped_messages"]:
             out += [f"- {info['skipped_messages']} messages skipped"]
         out += [f"- skipped: {s}" for s in info["skipped"]] + [f"- note: {n}" for n in info["notes"]] + [""]
