@@ -189,6 +189,19 @@ def reference_pose_kernel(chain, q, link, frames):
 
 
 @kernel
+def pose_kernel(chain, q, link, frames, T):
+    """FK of one configuration as a 4x4: T_0,ref of ``reference_pose_kernel`` in T[:3], [0 0 0 1] in T[3]. False unless q is valid."""
+    if not reference_pose_kernel(chain, q, link, frames):
+        return False
+    n = chain.shape[0]
+    for r in range(3):
+        for c in range(4):
+            T[r, c] = frames[n, r, c]
+    T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
+    return True
+
+
+@kernel
 def link_poses_kernel(chain, q, poses):
     """Poses of every link 1..n of one configuration into poses[0:n] (3, 4). False unless q is valid."""
     if not valid_q(chain, q):

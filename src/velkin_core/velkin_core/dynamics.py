@@ -13,10 +13,10 @@ The algorithms are compiled kernels (velkin_core.rigid_body: RNEA, g(q), CRBA, C
 spatial vectors about the base origin (Featherstone 2008, ch. 2, in velkin's row order); this module
 checks arguments and owns buffers. q, q_dot, q_ddot are (n,) or a batch (N, n).
 ``DynamicsWorkspace`` is Pinocchio's Data: the packed inertias, the scratch and compiled entry
-points of one robot; pass one to every call on a hot path.
+points of one robot. A call without ``workspace=`` borrows one of the robot's (``workspace_pool``: made once,
+thread-safe) and returns a new array; ``rnea(robot, q, qd, qdd)``, ``gravity_torques(robot, q)`` and
+``mass_matrix(robot, q)`` of one configuration go straight to its ``new_*`` entry points.
 """
-
-import weakref
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from .jdot import jacobian_dot
 from .jit import any_layout, specialization
 from .kinematics import jacobian
 from .statics import check_wrench
+from .workspace_pool import borrow
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 GRAVITY.flags.writeable = False
@@ -61,8 +62,8 @@ class DynamicsWorkspace:
     the default gravity, the tool transform, no tip wrench), the kernels' scratch and their compiled
     entry points for one configuration. The module's functions given this workspace return new
     arrays; its own methods ``rnea``, ``gravity_torques`` and ``mass_matrix`` (default gravity, no tip
-    wrench; bound per workspace, ``_bound_methods``) return the workspace's buffers, overwritten by the next call, as Pinocchio's Data does.
-    Like Pinocchio's Data, a workspace serves one thread at a time.
+    wrench; bound per workspace, ``_bound_methods``) return the workspace's buffers, overwritten by the next call, as Pinocchio's Data does;
+    ``new_rnea``, ``new_gravity_torques`` and ``new_mass_matrix`` are the same into a new array each call. Like Pinocchio's Data, a workspace serves one thread at a time.
     Raises VelkinError (``require_inertia``) if a link has no inertial parameters.
     """
 
@@ -84,35 +85,47 @@ class DynamicsWorkspace:
         self.rnea_into = specialization(rigid_body.rnea_into, chain, bodies, vec, vec, vec, self.boundary, poses, work, self.tau)
         self.gravity_into = specialization(rigid_body.gravity_into, chain, bodies, vec, self.boundary, poses, self.tau)
         self.mass_matrix_into = specialization(rigid_body.mass_matrix_into, chain, bodies, vec, poses, work, mats, self.M)
-        self.rnea, self.gravity_torques, self.mass_matrix = self._bound_methods()
+        self.rnea, self.gravity_torques, self.mass_matrix = self._bound_methods(fresh=False)
+        self.new_rnea, self.new_gravity_torques, self.new_mass_matrix = self._bound_methods(fresh=True)
 
-    def _bound_methods(self):
-        """The methods ``rnea``, ``gravity_torques`` and ``mass_matrix``, bound per workspace as closures over the
-        kernels' arguments (no attribute look-ups per call: ~0.05 us of ~0.8)."""
+    def _bound_methods(self, fresh):
+        """The methods ``rnea``, ``gravity_torques`` and ``mass_matrix`` (into the workspace's buffers) or, ``fresh``,
+        ``new_rnea``, ``new_gravity_torques`` and ``new_mass_matrix`` (into a new array each call, batches and the
+        public functions' other arguments left to them), bound per workspace as closures over the kernels' arguments
+        (no attribute look-ups per call: ~0.05 us of ~0.8)."""
         robot, chain, bodies, boundary, poses, work, mats, tau, M = (
             self.robot, self.chain, self.bodies, self.boundary, self.poses, self.work, self.mats, self.tau, self.M)
         rnea_into, gravity_into, mass_matrix_into = self.rnea_into, self.gravity_into, self.mass_matrix_into
-        ndarray, float64 = np.ndarray, _FLOAT
+        ndarray, float64, empty, n = np.ndarray, _FLOAT, np.empty, robot.n
 
         def rnea_method(q, qd, qdd):
-            """tau (n,) of ``rnea`` at the default gravity without a tip wrench, into the workspace's buffer ``tau``."""
+            """tau (n,) of ``rnea`` at the default gravity without a tip wrench, into ``tau`` (or a new array)."""
+            out = empty(n) if fresh else tau
             if (type(q) is type(qd) is type(qdd) is ndarray and q.dtype is qd.dtype is qdd.dtype is float64 and q.ndim == qd.ndim == qdd.ndim == 1
-                    and rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau)):
-                return tau  # the kernel checked the lengths and values
-            tau[:] = rnea(robot, *_single(robot, q, qd, qdd), workspace=self)  # converts, or raises naming the field
+                    and rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, out)):
+                return out  # the kernel checked the lengths and values
+            if fresh:
+                return rnea(robot, q, qd, qdd, workspace=self)  # converts, or raises naming the field
+            tau[:] = rnea(robot, *_single(robot, q, qd, qdd), workspace=self)
             return tau
 
         def gravity_torques_method(q):
-            """g(q) (n,) of ``gravity_torques`` at the default gravity, into the workspace's buffer ``tau``."""
-            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and gravity_into(chain, bodies, q, boundary, poses, tau):
-                return tau
+            """g(q) (n,) of ``gravity_torques`` at the default gravity, into ``tau`` (or a new array)."""
+            out = empty(n) if fresh else tau
+            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and gravity_into(chain, bodies, q, boundary, poses, out):
+                return out
+            if fresh:
+                return gravity_torques(robot, q, workspace=self)
             tau[:] = gravity_torques(robot, *_single(robot, q), workspace=self)
             return tau
 
         def mass_matrix_method(q):
-            """M(q) (n, n) of ``mass_matrix``, into the workspace's buffer ``M``."""
-            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and mass_matrix_into(chain, bodies, q, poses, work, mats, M):
-                return M
+            """M(q) (n, n) of ``mass_matrix``, into ``M`` (or a new array)."""
+            out = empty((n, n)) if fresh else M
+            if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and mass_matrix_into(chain, bodies, q, poses, work, mats, out):
+                return out
+            if fresh:
+                return mass_matrix(robot, q, workspace=self)
             M[:] = mass_matrix(robot, *_single(robot, q), workspace=self)
             return M
 
@@ -127,24 +140,24 @@ def _single(robot, *vectors):
     return vectors
 
 
-def _ready(ws, q):
-    """True if q can go to a compiled entry point as it is: a float ndarray (n,) (the kernels check the values)."""
-    return type(q) is np.ndarray and q.dtype is _FLOAT and q.shape == ws.shape
+def _ready(q):
+    """True if q can go to a compiled entry point as it is: a float ndarray of one dimension (the kernels check its
+    length and values, and return False for the checked path to name what is wrong)."""
+    return type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1
 
 
-_WORKSPACES = weakref.WeakKeyDictionary()  # robot -> its DynamicsWorkspace, for calls without one
-
-
-def _workspace(robot, workspace):
-    """(workspace, buffers): the caller's workspace and its buffers, or this robot's shared one with fresh buffers (thread-safe)."""
-    if workspace is not None and workspace.robot is robot:
-        return workspace, workspace.buffers
+def _in_workspace(robot, workspace, compute, *args):
+    """compute(robot, ws, *args) in the caller's workspace (refused if it is another robot's) or, without one, in a
+    workspace borrowed from the robot's idle ones (``workspace_pool``: thread-safe, no per-call scratch)."""
     if workspace is not None:
-        raise VelkinError(f"workspace: built for robot {workspace.robot.name!r}, not for {robot.name!r}")
-    workspace = _WORKSPACES.get(robot)
-    if workspace is None:
-        workspace = _WORKSPACES[robot] = DynamicsWorkspace(robot)
-    return workspace, rigid_body.scratch(robot.n)
+        if workspace.robot is not robot:
+            raise VelkinError(f"workspace: built for robot {workspace.robot.name!r}, not for {robot.name!r}")
+        return compute(robot, workspace, *args)
+    idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
+    try:
+        return compute(robot, ws, *args)
+    finally:
+        idle.append(ws)
 
 
 def _states(robot, q, *rates):
@@ -176,19 +189,24 @@ def _boundary(ws, gravity, wrench=None, frame="base"):
     return floats.view(rigid_body.BOUNDARY_DTYPE)
 
 
-def _rnea(robot, ws, buffers, q, qd, qdd, boundary):
+def _rnea(robot, ws, q, qd, qdd, boundary):
     """tau of ``rigid_body.rnea_into`` (one configuration: the compiled entry point) or of ``rnea_batch``."""
-    if _ready(ws, q) and _ready(ws, qd) and _ready(ws, qdd):
-        tau = np.empty(ws.shape)
-        if ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau):
+    if type(q) is type(qd) is type(qdd) is np.ndarray and q.dtype is qd.dtype is qdd.dtype is _FLOAT and q.ndim == qd.ndim == qdd.ndim == 1:
+        tau = np.empty(ws.shape)  # the kernel checks the lengths and values (``_ready``)
+        if ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, ws.poses, ws.work, tau):
             return tau
     q, qd, qdd = _states(robot, q, (qd, "qd"), (qdd, "qdd"))
     tau = np.empty(q.shape)
     if q.ndim == 1:
-        ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, buffers[0], buffers[1], tau)
+        ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, ws.poses, ws.work, tau)
     else:
         rigid_body.rnea_batch(robot.chain, ws.bodies, q, qd, qdd, boundary, tau)
     return tau
+
+
+def _rnea_at(robot, ws, q, qd, qdd, gravity, wrench, frame):
+    """``rnea`` in the workspace ws."""
+    return _rnea(robot, ws, q, qd, qdd, _boundary(ws, gravity, wrench, frame))
 
 
 def rnea(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, frame="base", workspace=None):
@@ -200,8 +218,29 @@ def rnea(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, frame="base", workspac
     ``wrench`` (optional) is the tip wrench in ``frame`` (module docstring), ``workspace`` a
     ``DynamicsWorkspace`` of this robot.
     """
-    ws, buffers = _workspace(robot, workspace)
-    return _rnea(robot, ws, buffers, q, qd, qdd, _boundary(ws, gravity, wrench, frame))
+    if workspace is None and gravity is GRAVITY and wrench is None:
+        idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
+        try:
+            return ws.new_rnea(q, qd, qdd)
+        finally:
+            idle.append(ws)
+    return _in_workspace(robot, workspace, _rnea_at, q, qd, qdd, gravity, wrench, frame)
+
+
+def _gravity_at(robot, ws, q, gravity):
+    """``gravity_torques`` in the workspace ws."""
+    boundary = _boundary(ws, gravity)
+    if _ready(q):
+        tau = np.empty(ws.shape)
+        if ws.gravity_into(robot.chain, ws.bodies, q, boundary, ws.poses, tau):
+            return tau
+    q = np.ascontiguousarray(robot.check_q(q))
+    tau = np.empty(q.shape)
+    if q.ndim == 1:
+        ws.gravity_into(robot.chain, ws.bodies, q, boundary, ws.poses, tau)
+    else:
+        rigid_body.gravity_batch(robot.chain, ws.bodies, q, boundary, tau)
+    return tau
 
 
 def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
@@ -210,27 +249,41 @@ def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
     RNEA at rest, tau_i = S_i . sum_{j>=i} [-m_j gravity; c_j x (-m_j gravity)], the weights' moment about joint i's
     axis (``rigid_body.gravity_into``).
     """
-    ws, buffers = _workspace(robot, workspace)
-    boundary = _boundary(ws, gravity)
-    if _ready(ws, q):
-        tau = np.empty(ws.shape)
-        if ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], tau):
-            return tau
-    q = np.ascontiguousarray(robot.check_q(q))
-    tau = np.empty(q.shape)
-    if q.ndim == 1:
-        ws.gravity_into(robot.chain, ws.bodies, q, boundary, buffers[0], tau)
-    else:
-        rigid_body.gravity_batch(robot.chain, ws.bodies, q, boundary, tau)
-    return tau
+    if workspace is None and gravity is GRAVITY:
+        idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
+        try:
+            return ws.new_gravity_torques(q)
+        finally:
+            idle.append(ws)
+    return _in_workspace(robot, workspace, _gravity_at, q, gravity)
+
+
+def _coriolis_at(robot, ws, q, qd):
+    """``coriolis_torques`` in the workspace ws."""
+    q = robot.check_q(q)
+    qdd = ws.zeros if q.ndim == 1 else np.zeros(q.shape)
+    return _rnea(robot, ws, q, qd, qdd, ws.still)
 
 
 def coriolis_torques(robot, q, qd, workspace=None):
     """C(q, q_dot) q_dot (n,) or (N, n): Coriolis and centrifugal torques (RNEA without gravity and q_ddot)."""
-    ws, buffers = _workspace(robot, workspace)
-    q = robot.check_q(q)
-    qdd = ws.zeros if q.ndim == 1 else np.zeros(q.shape)
-    return _rnea(robot, ws, buffers, q, qd, qdd, ws.still)
+    return _in_workspace(robot, workspace, _coriolis_at, q, qd)
+
+
+def _mass_matrix_at(robot, ws, q):
+    """``mass_matrix`` in the workspace ws."""
+    n = robot.n
+    if _ready(q):
+        M = np.empty((n, n))
+        if ws.mass_matrix_into(robot.chain, ws.bodies, q, *ws.buffers, M):
+            return M
+    q = np.ascontiguousarray(robot.check_q(q))
+    M = np.empty(q.shape + (n,))
+    if q.ndim == 1:
+        ws.mass_matrix_into(robot.chain, ws.bodies, q, *ws.buffers, M)
+    else:
+        rigid_body.mass_matrix_batch(robot.chain, ws.bodies, q, M)
+    return M
 
 
 def mass_matrix(robot, q, workspace=None):
@@ -239,19 +292,24 @@ def mass_matrix(robot, q, workspace=None):
     M_ij = S_i^T Phi^c_k S_j with k = max(i, j) and Phi^c_k the inertia of links k..n as one rigid body
     (``rigid_body.mass_matrix_into``).
     """
-    ws, buffers = _workspace(robot, workspace)
-    n = robot.n
-    if _ready(ws, q):
-        M = np.empty((n, n))
-        if ws.mass_matrix_into(robot.chain, ws.bodies, q, *buffers, M):
-            return M
-    q = np.ascontiguousarray(robot.check_q(q))
-    M = np.empty(q.shape + (n,))
+    if workspace is None:
+        idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
+        try:
+            return ws.new_mass_matrix(q)
+        finally:
+            idle.append(ws)
+    return _in_workspace(robot, workspace, _mass_matrix_at, q)
+
+
+def _coriolis_matrix_at(robot, ws, q, qd):
+    """``coriolis_matrix`` in the workspace ws."""
+    q, qd = _states(robot, q, (qd, "qd"))
+    C = np.empty(q.shape + (robot.n,))
     if q.ndim == 1:
-        ws.mass_matrix_into(robot.chain, ws.bodies, q, *buffers, M)
+        rigid_body.coriolis_matrix_into(robot.chain, ws.bodies, q, qd, *ws.buffers, C)
     else:
-        rigid_body.mass_matrix_batch(robot.chain, ws.bodies, q, M)
-    return M
+        rigid_body.coriolis_matrix_batch(robot.chain, ws.bodies, q, qd, C)
+    return C
 
 
 def coriolis_matrix(robot, q, qd, workspace=None):
@@ -265,14 +323,23 @@ def coriolis_matrix(robot, q, qd, workspace=None):
     S_i^T (Phi^c_k S_dot_j + B^c_k S_j) at k = max(i, j), with B^c_k = sum_{m>=k} crf(V_m) Phi_m
     (``rigid_body.coriolis_matrix_into``).
     """
-    ws, buffers = _workspace(robot, workspace)
+    return _in_workspace(robot, workspace, _coriolis_matrix_at, q, qd)
+
+
+def _cartesian_at(robot, ws, q, qd, gravity):
+    """``cartesian_dynamics`` in the workspace ws."""
     q, qd = _states(robot, q, (qd, "qd"))
-    C = np.empty(q.shape + (robot.n,))
-    if q.ndim == 1:
-        rigid_body.coriolis_matrix_into(robot.chain, ws.bodies, q, qd, *buffers, C)
-    else:
-        rigid_body.coriolis_matrix_batch(robot.chain, ws.bodies, q, qd, C)
-    return C
+    if robot.n != 6 or q.ndim != 1:
+        raise VelkinError(f"q: Cartesian dynamics needs one configuration of a 6-joint arm; {robot.name!r} has {robot.n}, got shape {q.shape}")
+    J = jacobian(robot, q)
+    s = np.linalg.svd(J, compute_uv=False)
+    if s[-1] < 1e-9 * s[0]:
+        raise VelkinError(f"q: the Jacobian is singular at {q.tolist()} (sigma_min = {s[-1]:.3g}); Cartesian dynamics needs J^-1")
+    M_Jinv = np.linalg.solve(J.T, _mass_matrix_at(robot, ws, q).T).T  # M J^-1 (M symmetric)
+    Mx = np.linalg.solve(J.T, M_Jinv)
+    Vx = np.linalg.solve(J.T, _coriolis_at(robot, ws, q, qd) - M_Jinv @ (jacobian_dot(robot, q, qd) @ qd))
+    Gx = np.linalg.solve(J.T, _gravity_at(robot, ws, q, gravity))
+    return Mx, Vx, Gx
 
 
 def cartesian_dynamics(robot, q, qd, gravity=GRAVITY, workspace=None):
@@ -282,16 +349,4 @@ def cartesian_dynamics(robot, q, qd, gravity=GRAVITY, workspace=None):
     J_dot q_dot the tool's acceleration [a; alpha] and F the tool wrench equivalent to the joint torques
     (tau = J^T F). Only for 6 joints away from singularities: otherwise VelkinError.
     """
-    _workspace(robot, workspace)  # refuses a workspace of another robot, or a robot without inertia
-    q, qd = _states(robot, q, (qd, "qd"))
-    if robot.n != 6 or q.ndim != 1:
-        raise VelkinError(f"q: Cartesian dynamics needs one configuration of a 6-joint arm; {robot.name!r} has {robot.n}, got shape {q.shape}")
-    J = jacobian(robot, q)
-    s = np.linalg.svd(J, compute_uv=False)
-    if s[-1] < 1e-9 * s[0]:
-        raise VelkinError(f"q: the Jacobian is singular at {q.tolist()} (sigma_min = {s[-1]:.3g}); Cartesian dynamics needs J^-1")
-    M_Jinv = np.linalg.solve(J.T, mass_matrix(robot, q, workspace).T).T  # M J^-1 (M symmetric)
-    Mx = np.linalg.solve(J.T, M_Jinv)
-    Vx = np.linalg.solve(J.T, coriolis_torques(robot, q, qd, workspace) - M_Jinv @ (jacobian_dot(robot, q, qd) @ qd))
-    Gx = np.linalg.solve(J.T, gravity_torques(robot, q, gravity, workspace))
-    return Mx, Vx, Gx
+    return _in_workspace(robot, workspace, _cartesian_at, q, qd, gravity)

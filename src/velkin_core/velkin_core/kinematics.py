@@ -11,7 +11,8 @@ prismatic [z_i; 0], with z_i the joint axis and o_i a point on it, both in the b
 
 The arithmetic is compiled (velkin_core.chain); this module checks arguments and owns buffers.
 ``KinematicsWorkspace`` is the allocation-free form for hot loops (Pinocchio's Data): it binds one
-reference frame and returns its own buffers.
+reference frame and returns its own buffers. ``jacobian(robot, q)`` and ``fk(robot, q)`` of one configuration
+(tool point, no link or point given) borrow a workspace of the robot (``workspace_pool``) and compute into a new array.
 """
 
 import numpy as np
@@ -19,6 +20,7 @@ import numpy as np
 from . import chain
 from .errors import VelkinError
 from .jit import any_layout, specialization
+from .workspace_pool import borrow
 
 FRAMES = ("base", "tool", "space")
 _FRAME_CODES = {"base": chain.BASE, "tool": chain.TOOL, "space": chain.SPACE}
@@ -87,8 +89,10 @@ class KinematicsWorkspace:
     """Buffers and the bound reference frame for one configuration at a time (Pinocchio's Data).
 
     ``jacobian(q)`` and ``pose(q)`` return the workspace's own arrays (overwritten by the next call):
-    the hot path allocates nothing. link, point, frame: as in ``jacobian``. ``jacobian`` is bound per
-    workspace (``_bound_jacobian``), the kernel's arguments held in a closure.
+    the hot path allocates nothing. ``new_jacobian(q)`` and ``new_pose(q)`` are the same into a new array
+    each call (what ``jacobian(robot, q)`` and ``fk(robot, q)`` use). link, point, frame: as in ``jacobian``.
+    The methods are bound per workspace (``_bound_jacobian``, ``_bound_pose``), the kernel's arguments held in
+    closures. Like Pinocchio's Data, a workspace serves one thread at a time.
     """
 
     def __init__(self, robot, frame="base", link=None, point=None):
@@ -101,23 +105,42 @@ class KinematicsWorkspace:
         self.T = np.eye(4)
         q_type = any_layout(np.zeros(robot.n))
         self._jacobian = specialization(chain.jacobian_into, robot.chain, q_type, self.link, self._code, self._frames, self.J)
-        self._pose = specialization(chain.reference_pose_kernel, robot.chain, q_type, self.link, self._frames)
-        self.jacobian = self._bound_jacobian()
+        self._pose = specialization(chain.pose_kernel, robot.chain, q_type, self.link, self._frames, self.T)
+        self.jacobian, self.new_jacobian = self._bound_jacobian(fresh=False), self._bound_jacobian(fresh=True)
+        self._pose_into, self.new_pose = self._bound_pose(fresh=False), self._bound_pose(fresh=True)
 
-    def _bound_jacobian(self):
-        """``jacobian`` as a closure over the kernel's arguments: no attribute look-ups per call (~0.06 us of ~0.7)."""
+    def _bound_jacobian(self, fresh):
+        """``jacobian`` (into ``J``) or, ``fresh``, ``new_jacobian`` (into a new array) as a closure over the kernel's
+        arguments: no attribute look-ups per call (~0.06 us of ~0.7)."""
         entry, chain_, link, code, frames, J, check = self._jacobian, self.robot.chain, self.link, self._code, self._frames, self.J, self._q
-        ndarray, float64 = np.ndarray, _FLOAT
+        ndarray, float64, empty, shape = np.ndarray, _FLOAT, np.empty, J.shape
 
         def jacobian(q):
             """J (6, n) of the bound frame at q (n,); a wrong length or non-finite q raises VelkinError."""
             if type(q) is not ndarray or q.dtype is not float64 or q.ndim != 1:
                 q = check(q)
-            if not entry(chain_, q, link, code, frames, J):
+            out = empty(shape) if fresh else J
+            if not entry(chain_, q, link, code, frames, out):
                 check(q)
-            return J
+            return out
 
         return jacobian
+
+    def _bound_pose(self, fresh):
+        """The pose at q into ``T`` or, ``fresh``, into a new array (``new_pose``), as a closure like ``_bound_jacobian``."""
+        entry, chain_, link, frames, T, check = self._pose, self.robot.chain, self.link, self._frames, self.T, self._q
+        ndarray, float64, empty = np.ndarray, _FLOAT, np.empty
+
+        def pose(q):
+            """T_0,ref (4, 4) of the reference point at q (n,); a wrong length or non-finite q raises VelkinError."""
+            if type(q) is not ndarray or q.dtype is not float64 or q.ndim != 1:
+                q = check(q)
+            out = empty((4, 4)) if fresh else T
+            if not entry(chain_, q, link, frames, out):
+                check(q)
+            return out
+
+        return pose
 
     def _q(self, q):
         """q checked and converted for the compiled kernels (a 1-D float array; they check its length and values)."""
@@ -129,10 +152,7 @@ class KinematicsWorkspace:
     def pose(self, q=None):
         """T_0,ref (4, 4) of the reference point at q, or as left by the last ``jacobian`` call when q is None."""
         if q is not None:
-            if type(q) is not np.ndarray or q.dtype is not _FLOAT or q.ndim != 1:
-                q = self._q(q)
-            if not self._pose(self.robot.chain, q, self.link, self._frames):
-                self.robot.check_q(q)
+            return self._pose_into(q)
         self.T[:3] = self._frames[self.robot.n]
         return self.T
 
@@ -155,6 +175,12 @@ def link_poses(robot, q):
 
 def fk(robot, q, frame=None):
     """Pose of a named frame (default: the tip/tool) in the base frame: (4, 4) or (N, 4, 4)."""
+    if frame is None and type(q) is np.ndarray and q.ndim == 1:  # the tool pose of one configuration: a borrowed workspace
+        idle, workspace = borrow(robot, "base", KinematicsWorkspace)
+        try:
+            return workspace.new_pose(q)
+        finally:
+            idle.append(workspace)
     q = _checked(robot, q)
     k, target = reference_target(robot, frame)
     if q.ndim == 1:
@@ -176,6 +202,12 @@ def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
     With ``with_pose`` also returns the link frame's pose (4, 4) / (N, 4, 4) in the base frame
     (its origin, not the point).
     """
+    if link is None and point is None and not with_pose and type(q) is np.ndarray and q.ndim == 1 and frame in FRAMES:
+        idle, workspace = borrow(robot, frame, KinematicsWorkspace, frame)  # one configuration at the tool: a borrowed workspace
+        try:
+            return workspace.new_jacobian(q)
+        finally:
+            idle.append(workspace)
     code = frame_code(frame)
     q = _checked(robot, q)
     k, target = reference_target(robot, link, point)
