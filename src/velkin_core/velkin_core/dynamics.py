@@ -11,7 +11,8 @@ Conventions (README, "Dynamics"):
 
 The algorithms are compiled kernels (velkin_core.rigid_body: RNEA, g(q), CRBA, C(q, q_dot)) in
 spatial vectors about the base origin (Featherstone 2008, ch. 2, in velkin's row order); this module
-checks arguments and owns buffers. q, q_dot, q_ddot are (n,) or a batch (N, n).
+checks arguments and owns buffers. q, q_dot, q_ddot are (n,) or a batch (N, n); a batch runs in chunks on every
+core (``batches``).
 ``DynamicsWorkspace`` is Pinocchio's Data: the packed inertias, the scratch and compiled entry
 points of one robot. A call without ``workspace=`` borrows one of the robot's (``workspace_pool``: made once,
 thread-safe) and returns a new array; ``rnea(robot, q, qd, qdd)``, ``gravity_torques(robot, q)`` and
@@ -21,6 +22,7 @@ thread-safe) and returns a new array; ``rnea(robot, q, qd, qdd)``, ``gravity_tor
 import numpy as np
 
 from . import rigid_body
+from .batches import in_chunks
 from .errors import VelkinError
 from .jdot import jacobian_dot
 from .jit import any_layout, specialization
@@ -200,7 +202,7 @@ def _rnea(robot, ws, q, qd, qdd, boundary):
     if q.ndim == 1:
         ws.rnea_into(robot.chain, ws.bodies, q, qd, qdd, boundary, ws.poses, ws.work, tau)
     else:
-        rigid_body.rnea_batch(robot.chain, ws.bodies, q, qd, qdd, boundary, tau)
+        in_chunks(lambda part: rigid_body.rnea_batch(robot.chain, ws.bodies, q[part], qd[part], qdd[part], boundary, tau[part]), len(q))
     return tau
 
 
@@ -239,7 +241,7 @@ def _gravity_at(robot, ws, q, gravity):
     if q.ndim == 1:
         ws.gravity_into(robot.chain, ws.bodies, q, boundary, ws.poses, tau)
     else:
-        rigid_body.gravity_batch(robot.chain, ws.bodies, q, boundary, tau)
+        in_chunks(lambda part: rigid_body.gravity_batch(robot.chain, ws.bodies, q[part], boundary, tau[part]), len(q))
     return tau
 
 
@@ -282,7 +284,7 @@ def _mass_matrix_at(robot, ws, q):
     if q.ndim == 1:
         ws.mass_matrix_into(robot.chain, ws.bodies, q, *ws.buffers, M)
     else:
-        rigid_body.mass_matrix_batch(robot.chain, ws.bodies, q, M)
+        in_chunks(lambda part: rigid_body.mass_matrix_batch(robot.chain, ws.bodies, q[part], M[part]), len(q))
     return M
 
 
@@ -308,7 +310,7 @@ def _coriolis_matrix_at(robot, ws, q, qd):
     if q.ndim == 1:
         rigid_body.coriolis_matrix_into(robot.chain, ws.bodies, q, qd, *ws.buffers, C)
     else:
-        rigid_body.coriolis_matrix_batch(robot.chain, ws.bodies, q, qd, C)
+        in_chunks(lambda part: rigid_body.coriolis_matrix_batch(robot.chain, ws.bodies, q[part], qd[part], C[part]), len(q))
     return C
 
 

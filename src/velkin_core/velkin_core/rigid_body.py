@@ -123,29 +123,44 @@ def inertia_times(m, c, I, V):
 
 
 @kernel(inline=True)
-def spatial_inertia_into(body, P, Phi):
-    """Phi (6, 6) of a link in base coordinates about the base origin (Featherstone 2008 eq. 2.63, rows [f; n]):
-    [[m 1, -[h]], [[h], I + m (|c|^2 1 - c c^T)]] with h = m c (``body_in_base``: m, c, I)."""
+def add_spatial_inertia(body, P, X):
+    """X (6, 6) += Phi, the spatial inertia of a link in base coordinates about the base origin (Featherstone 2008
+    eq. 2.63, rows [f; n]): [[m 1, -[h]], [[h], I + m (|c|^2 1 - c c^T)]] with h = m c (``body_in_base``: m, c, I).
+
+    Only Phi's structural non-zeros are added (adding +0.0 leaves a sum as it is), each entry as one value.
+    """
     m, c, I = body_in_base(body, P)
     h = (m * c[0], m * c[1], m * c[2])
     cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
-    Phi[0:3, 0:3] = 0.0
-    Phi[3:6, 3:6] = 0.0
     for r in range(3):
-        Phi[r, r] = m
-        Phi[3 + r, 3 + r] = m * cc
-    Phi[0, 3], Phi[0, 4], Phi[0, 5] = 0.0, h[2], -h[1]  # -[h]
-    Phi[1, 3], Phi[1, 4], Phi[1, 5] = -h[2], 0.0, h[0]
-    Phi[2, 3], Phi[2, 4], Phi[2, 5] = h[1], -h[0], 0.0
-    for r in range(3):
-        for k in range(3):
-            Phi[3 + r, k] = -Phi[r, 3 + k]  # [h] = -(-[h])
+        X[r, r] += m
+    X[0, 4] += h[2]  # -[h] above, [h] = -(-[h]) below
+    X[0, 5] += -h[1]
+    X[1, 3] += -h[2]
+    X[1, 5] += h[0]
+    X[2, 3] += h[1]
+    X[2, 4] += -h[0]
+    X[3, 1] += -h[2]
+    X[3, 2] += h[1]
+    X[4, 0] += h[2]
+    X[4, 2] += -h[0]
+    X[5, 0] += -h[1]
+    X[5, 1] += h[0]
     upper = ((0, 0, 0), (0, 1, 1), (0, 2, 2), (1, 1, 3), (1, 2, 4), (2, 2, 5))
     for r, k, e in upper:
         value = I[e] - m * c[r] * c[k]
-        Phi[3 + r, 3 + k] += value
-        if r != k:
-            Phi[3 + k, 3 + r] += value
+        if r == k:
+            X[3 + r, 3 + r] += m * cc + value
+        else:
+            X[3 + r, 3 + k] += value
+            X[3 + k, 3 + r] += value
+
+
+@kernel(inline=True)
+def spatial_inertia_into(body, P, Phi):
+    """Phi (6, 6) of a link (``add_spatial_inertia``), in base coordinates about the base origin."""
+    Phi[:, :] = 0.0
+    add_spatial_inertia(body, P, Phi)
 
 
 @kernel(inline=True)
@@ -265,13 +280,10 @@ def mass_matrix_into(chain, bodies, q, poses, work, mats, M):
     link_poses_into(chain, q, n, poses)
     S, F = work[SCREW], work[FORCE]
     screws_into(chain, poses, n, S)
-    Phi, composite = mats[0], mats[1]
+    composite = mats[1]
     composite[:, :] = 0.0
     for i in range(n - 1, -1, -1):
-        spatial_inertia_into(bodies[i], poses[i], Phi)
-        for r in range(6):
-            for c in range(6):
-                composite[r, c] += Phi[r, c]
+        add_spatial_inertia(bodies[i], poses[i], composite)
         for r in range(6):
             F[i, r] = dot6(composite[r], S[i])
         for j in range(i + 1):

@@ -25,17 +25,16 @@ the singular values come from the eigenvalues of the Gram matrices J J^T (of the
 the 3x3 blocks of J_v, J_w; Jacobi rotations over blocks of 64 configurations,
 ``linalg.jacobi_eigenvalues_block``): values below ~1e-7 s1 are not resolved, far below any useful
 threshold (above 1e-3 s1 they equal the SVD's to 1e-12). Chunks of the batch run on a small thread
-pool (the kernels release the GIL). One configuration (``analyze``) uses numpy's SVD, which also gives
+pool (``batches``; the kernels release the GIL). One configuration (``analyze``) uses numpy's SVD, which also gives
 the singular vectors.
 """
 
 import math
-import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from .batches import in_chunks
 from .chain import BASE, jacobian_columns_into, link_poses_into, reference_pose_into
 from .errors import VelkinError
 from .jdot import jacobian_dot
@@ -102,9 +101,7 @@ __all__ = [
 ]
 
 SIGMA_THRESHOLD = 1e-3
-_BATCH_CHUNK = 4096  # configurations per thread-pool task
 GRAM_RANK_RTOL = 1e-7  # rank tolerance relative to s1 for Gram-matrix singular values (batches)
-_POOL = ThreadPoolExecutor(max(1, min(os.cpu_count() or 1, 8)), thread_name_prefix="velkin-singularity")
 
 
 @kernel
@@ -358,11 +355,7 @@ class SingularityAnalyzer:
                 measures[part], classes[part], singular[part],
             )
 
-        parts = [slice(a, min(a + _BATCH_CHUNK, N)) for a in range(0, N, _BATCH_CHUNK)]
-        if len(parts) > 1:
-            list(_POOL.map(run, parts))
-        else:
-            run(slice(0, N))
+        in_chunks(run, N)
         batch = BatchAnalysis(
             tuple(ROWS[i] for i in st.task),
             metrics_from_table(S, M[:, 0]),
