@@ -151,6 +151,11 @@ class Robot:
         state["workspace_pools"] = {}
         return state
 
+    def __setstate__(self, state):
+        """A pickled model back, its packed chain read-only again (as made, and as the cached kernels were compiled for)."""
+        self.__dict__.update(state)
+        self.chain.flags.writeable = False
+
     def _precompute(self):
         """Pack the chain once for the compiled kernels (velkin_core.chain): ``chain`` (n records of
         ``CHAIN_DTYPE``) and ``link_screws`` (n, 6).

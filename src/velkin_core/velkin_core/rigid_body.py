@@ -195,6 +195,13 @@ def rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
     """
     if not (valid_q(chain, q) and valid_q(chain, qd) and valid_q(chain, qdd)):
         return False
+    rnea_body(chain, bodies, q, qd, qdd, boundary, poses, work, tau)
+    return True
+
+
+@kernel(inline=True)
+def rnea_body(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
+    """``rnea_into`` of valid q, qd, qdd (inlined into it and into the batch loop)."""
     n = chain.shape[0]
     ends = boundary[0]
     gravity = ends.gravity
@@ -218,7 +225,6 @@ def rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, tau):
     for i in range(n - 1, -1, -1):
         F = add_scaled(F, row(f, i), 1.0)
         tau[i] = dot6(row(S, i), F)
-    return True
 
 
 @kernel(inline=True)
@@ -246,6 +252,13 @@ def gravity_into(chain, bodies, q, boundary, poses, tau):
     """
     if not valid_q(chain, q):
         return False
+    gravity_body(chain, bodies, q, boundary, poses, tau)
+    return True
+
+
+@kernel(inline=True)
+def gravity_body(chain, bodies, q, boundary, poses, tau):
+    """``gravity_into`` of a valid q (inlined into it and into the batch loop)."""
     n = chain.shape[0]
     gravity = boundary[0].gravity
     link_poses_into(chain, q, n, poses)
@@ -264,7 +277,6 @@ def gravity_into(chain, bodies, q, boundary, poses, tau):
             tau[i] = z[0] * (N[0] - oF[0]) + z[1] * (N[1] - oF[1]) + z[2] * (N[2] - oF[2])
         else:
             tau[i] = z[0] * F[0] + z[1] * F[1] + z[2] * F[2]
-    return True
 
 
 @kernel
@@ -276,6 +288,13 @@ def mass_matrix_into(chain, bodies, q, poses, work, mats, M):
     """
     if not valid_q(chain, q):
         return False
+    mass_matrix_body(chain, bodies, q, poses, work, mats, M)
+    return True
+
+
+@kernel(inline=True)
+def mass_matrix_body(chain, bodies, q, poses, work, mats, M):
+    """``mass_matrix_into`` of a valid q (inlined into it and into the batch loop)."""
     n = chain.shape[0]
     link_poses_into(chain, q, n, poses)
     S, F = work[SCREW], work[FORCE]
@@ -288,7 +307,6 @@ def mass_matrix_into(chain, bodies, q, poses, work, mats, M):
             F[i, r] = dot6(composite[r], S[i])
         for j in range(i + 1):
             M[i, j] = M[j, i] = dot6(S[j], F[i])
-    return True
 
 
 @kernel
@@ -393,7 +411,8 @@ def joint_torques_into(chain, q, link, frame, wrench, frames, J, tau):
     return True
 
 
-# Batches (N, n): scratch allocated once per batch, the single-configuration kernels in a compiled loop.
+# Batches (N, n): scratch allocated once per batch, the single-configuration kernels (their inlined bodies, where
+# they have one) in a compiled loop.
 
 
 @kernel
@@ -407,23 +426,23 @@ def rnea_batch(chain, bodies, Q, Qd, Qdd, boundary, tau):
     """tau (N, n) of ``rnea_into`` for each row of Q, Qd, Qdd (checked by the caller)."""
     poses, work, _ = scratch(chain.shape[0])
     for k in range(Q.shape[0]):
-        rnea_into(chain, bodies, Q[k], Qd[k], Qdd[k], boundary, poses, work, tau[k])
+        rnea_body(chain, bodies, Q[k], Qd[k], Qdd[k], boundary, poses, work, tau[k])
 
 
 @kernel
 def gravity_batch(chain, bodies, Q, boundary, tau):
-    """g (N, n) of ``gravity_into`` for each row of Q."""
+    """g (N, n) of ``gravity_into`` for each row of Q (checked by the caller)."""
     poses, _, _ = scratch(chain.shape[0])
     for k in range(Q.shape[0]):
-        gravity_into(chain, bodies, Q[k], boundary, poses, tau[k])
+        gravity_body(chain, bodies, Q[k], boundary, poses, tau[k])
 
 
 @kernel
 def mass_matrix_batch(chain, bodies, Q, M):
-    """M (N, n, n) of ``mass_matrix_into`` for each row of Q."""
+    """M (N, n, n) of ``mass_matrix_into`` for each row of Q (checked by the caller)."""
     poses, work, mats = scratch(chain.shape[0])
     for k in range(Q.shape[0]):
-        mass_matrix_into(chain, bodies, Q[k], poses, work, mats, M[k])
+        mass_matrix_body(chain, bodies, Q[k], poses, work, mats, M[k])
 
 
 @kernel

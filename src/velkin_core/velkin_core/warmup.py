@@ -26,15 +26,16 @@ def warm_up(robot=None, parts=None):
 
 
 def _warm_kinematics(robot, q, Q):
-    """FK, link poses and Jacobians in every frame: workspace entry points, single and batch paths."""
+    """FK, link poses and Jacobians in every frame: workspace entry points (behind the one-line calls too), the
+    general single path (a named link or frame) and the batches."""
     from .kinematics import KinematicsWorkspace, fk, jacobian, link_poses
 
     for frame in ("base", "tool", "space"):
         KinematicsWorkspace(robot, frame).jacobian(q)
-        jacobian(robot, q, frame)
+        jacobian(robot, q, frame, link=robot.tip)
         jacobian(robot, Q, frame)
     KinematicsWorkspace(robot).pose(q)
-    fk(robot, q), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
+    fk(robot, q), fk(robot, q, robot.tip), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
 
 
 def _warm_dynamics(robot, q, Q):
