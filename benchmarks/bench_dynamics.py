@@ -6,9 +6,13 @@ Dynamics: velkin's compiled kernels (velkin_core.rigid_body) against Pinocchio 4
 on the UR5e (velkin and Pinocchio both load the built-in ur5e.urdf) and the 7-DoF Panda (Pinocchio's
 model built here from velkin's chain: joint placements, axes and inertias, checked to agree first).
 Single calls use the workspace's entry points (``DynamicsWorkspace.rnea`` etc., buffers owned by the
-workspace, as Pinocchio's Data) and the public functions; the batch is one call over N configurations
-against a Python loop of Pinocchio calls. Targets (issue 10): RNEA and g(q) <= 1.0x Pinocchio's
-``rnea`` / ``computeGeneralizedGravity`` per call; batched RNEA >= 3x a Pinocchio loop's throughput.
+workspace, as Pinocchio's Data), the public functions given that workspace and the one-line calls without one
+(``rnea(robot, q, qd, qdd)``: a new array each call); a batch is one call over N = 100,000 configurations (its
+chunks on the ``velkin_core.batches`` threads; its CPU time is printed too) against a Python loop of Pinocchio
+calls. Targets: RNEA and g(q) <= 1.0x Pinocchio's ``rnea`` / ``computeGeneralizedGravity`` per call through the
+workspace (issue 10); the one-line rnea, gravity_torques and mass_matrix <= 1.5x Pinocchio's ``rnea``,
+``computeGeneralizedGravity`` and ``crba`` per call; batched RNEA, g(q) and M(q) >= 3x a Pinocchio loop's
+throughput (issue 20).
 Trajectory sampling: ``Trajectory.sample`` of 1,000 points x 7 joints against a loop that evaluates
 each joint's polynomial and its derivatives with numpy.polyval, sample by sample (issue 4: <= 1 ms).
 Timings alternate between the functions compared, so each ratio is taken under one machine load
@@ -22,32 +26,14 @@ import time
 import numpy as np
 import pinocchio as pin
 from pinocchio_model import pinocchio_model
+from timing import per_call
 
 from velkin_core import load_robot
+from velkin_core.batches import THREADS
 from velkin_core.dynamics import DynamicsWorkspace, gravity_torques, mass_matrix, rnea
 from velkin_core.trajectory import quintic, via_points
 
 UR5E_URDF = os.path.join(os.path.dirname(__file__), "..", "src", "velkin_core", "velkin_core", "robots", "ur5e.urdf")
-
-
-def per_call(*fns, seconds, rounds=3):
-    """Mean time per call (s) of each function: medians over ``rounds`` rounds that alternate between them, so that
-    each ratio compares timings taken under the same machine load."""
-    counts = []
-    for fn in fns:
-        n, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds / (10 * len(fns)):
-            fn()
-            n += 1
-        counts.append(n)
-    times = [[] for _ in fns]
-    for _ in range(rounds):
-        for fn, n, out in zip(fns, counts, times):
-            t0 = time.perf_counter()
-            for _ in range(n):
-                fn()
-            out.append((time.perf_counter() - t0) / n)
-    return [float(np.median(t)) for t in times]
 
 
 def naive_sample(traj, t):
@@ -63,47 +49,72 @@ def naive_sample(traj, t):
 
 
 def row(name, ours, base, unit=1e6, fmt="12.2f"):
-    print(f"{name:46} {ours * unit:{fmt}} {base * unit:{fmt}} {base / ours:8.2f}x")
+    print(f"{name:56} {ours * unit:{fmt}} {base * unit:{fmt}} {base / ours:8.2f}x")
+
+
+def batch_cpu(fn, N, rounds=3):
+    """Median process CPU time per configuration (s) of one batch call: all the batch's threads together."""
+    times = []
+    for _ in range(rounds):
+        t0 = time.process_time()
+        fn()
+        times.append((time.process_time() - t0) / N)
+    return float(np.median(times))
 
 
 def dynamics_rows(name, robot, model, seconds, N, rng):
-    """The single-call and batch lines of one robot; returns the time ratios velkin / Pinocchio of RNEA and g(q)."""
+    """The single-call and batch lines of one robot; returns the time ratios velkin / Pinocchio (workspace and one-line
+    calls) and the batches' throughput ratios."""
     data, ws = model.createData(), DynamicsWorkspace(robot)
     q, qd, qdd = rng.uniform(-2, 2, (3, robot.n))
     F = rng.normal(size=6)
     tool = model.getFrameId("tool" if model.existFrame("tool") else robot.tip)
-    assert np.allclose(ws.rnea(q, qd, qdd), pin.rnea(model, data, q, qd, qdd), atol=1e-9), "the models disagree"
-    ours, base = per_call(lambda: ws.rnea(q, qd, qdd), lambda: pin.rnea(model, data, q, qd, qdd), seconds=seconds)
-    row(f"{name} RNEA single call (us)", ours, base)
-    rnea_ratio = ours / base
-    row(f"{name} RNEA, public rnea() (us)", *per_call(lambda: rnea(robot, q, qd, qdd, workspace=ws), lambda: pin.rnea(model, data, q, qd, qdd), seconds=seconds))
+    pin_rnea, pin_gravity, pin_crba = (lambda: pin.rnea(model, data, q, qd, qdd)), (lambda: pin.computeGeneralizedGravity(model, data, q)), (lambda: pin.crba(model, data, q))
+    assert np.allclose(ws.rnea(q, qd, qdd), pin_rnea(), atol=1e-9), "the models disagree"
+    assert np.allclose(ws.gravity_torques(q), pin_gravity(), atol=1e-9) and np.allclose(ws.mass_matrix(q), pin_crba(), atol=1e-9)
+    ratios = {}
+
+    def timed(label, key, ours, base):
+        t_ours, t_base = per_call(ours, base, seconds=seconds)
+        row(f"{name} {label} (us)", t_ours, t_base)
+        ratios[key] = t_ours / t_base
+
+    timed("RNEA single call, workspace", "rnea ws", lambda: ws.rnea(q, qd, qdd), pin_rnea)
+    timed("RNEA, rnea(..., workspace=ws)", "rnea fn ws", lambda: rnea(robot, q, qd, qdd, workspace=ws), pin_rnea)
+    timed("RNEA, one-line rnea(robot, q, qd, qdd)", "rnea", lambda: rnea(robot, q, qd, qdd), pin_rnea)
 
     def pin_rnea_wrench():
         return pin.rnea(model, data, q, qd, qdd) + pin.computeFrameJacobian(model, data, q, tool, pin.LOCAL).T @ F
 
     assert np.allclose(rnea(robot, q, qd, qdd, wrench=F, frame="tool", workspace=ws), pin_rnea_wrench(), atol=1e-9)
-    row(f"{name} RNEA + tool wrench (vs rnea + J^T F) (us)", *per_call(
-        lambda: rnea(robot, q, qd, qdd, wrench=F, frame="tool", workspace=ws), pin_rnea_wrench, seconds=seconds))
-    assert np.allclose(ws.gravity_torques(q), pin.computeGeneralizedGravity(model, data, q), atol=1e-9)
-    ours, base = per_call(lambda: ws.gravity_torques(q), lambda: pin.computeGeneralizedGravity(model, data, q), seconds=seconds)
-    row(f"{name} g(q) single call (us)", ours, base)
-    gravity_ratio = ours / base
-    row(f"{name} g(q), public gravity_torques() (us)", *per_call(
-        lambda: gravity_torques(robot, q, workspace=ws), lambda: pin.computeGeneralizedGravity(model, data, q), seconds=seconds))
-    row(f"{name} M(q) CRBA single call (us)", *per_call(lambda: ws.mass_matrix(q), lambda: pin.crba(model, data, q), seconds=seconds))
-    row(f"{name} M(q), public mass_matrix() (us)", *per_call(lambda: mass_matrix(robot, q, ws), lambda: pin.crba(model, data, q), seconds=seconds))
+    timed("RNEA + tool wrench (vs rnea + J^T F)", "rnea wrench", lambda: rnea(robot, q, qd, qdd, wrench=F, frame="tool", workspace=ws), pin_rnea_wrench)
+    timed("g(q) single call, workspace", "g ws", lambda: ws.gravity_torques(q), pin_gravity)
+    timed("g(q), gravity_torques(..., workspace=ws)", "g fn ws", lambda: gravity_torques(robot, q, workspace=ws), pin_gravity)
+    timed("g(q), one-line gravity_torques(robot, q)", "g", lambda: gravity_torques(robot, q), pin_gravity)
+    timed("M(q) CRBA single call, workspace", "M ws", lambda: ws.mass_matrix(q), pin_crba)
+    timed("M(q), mass_matrix(robot, q, ws)", "M fn ws", lambda: mass_matrix(robot, q, ws), pin_crba)
+    timed("M(q), one-line mass_matrix(robot, q)", "M", lambda: mass_matrix(robot, q), pin_crba)
     Q, Qd, Qdd = rng.uniform(-2, 2, (3, N, robot.n))
 
-    def pin_loop():
-        tau = np.empty((N, robot.n))
-        for k in range(N):
-            tau[k] = pin.rnea(model, data, Q[k], Qd[k], Qdd[k])
-        return tau
+    def pin_loop(call, shape):
+        def loop():
+            out = np.empty((N,) + shape)
+            for k in range(N):
+                out[k] = call(k)
+            return out
+        return loop
 
-    assert np.allclose(rnea(robot, Q, Qd, Qdd, workspace=ws), pin_loop(), atol=1e-9)
-    ours_b, base_b = per_call(lambda: rnea(robot, Q, Qd, Qdd, workspace=ws), pin_loop, seconds=4 * seconds)
-    row(f"{name} RNEA batched N={N:,} (us/config)", ours_b / N, base_b / N, fmt="12.3f")
-    return rnea_ratio, gravity_ratio, base_b / ours_b
+    for label, key, ours, base in (
+        ("RNEA", "rnea batch", lambda: rnea(robot, Q, Qd, Qdd), pin_loop(lambda k: pin.rnea(model, data, Q[k], Qd[k], Qdd[k]), (robot.n,))),
+        ("g(q)", "g batch", lambda: gravity_torques(robot, Q), pin_loop(lambda k: pin.computeGeneralizedGravity(model, data, Q[k]), (robot.n,))),
+        ("M(q)", "M batch", lambda: mass_matrix(robot, Q), pin_loop(lambda k: pin.crba(model, data, Q[k]), (robot.n, robot.n))),
+    ):
+        assert np.allclose(ours(), base(), atol=1e-9)
+        t_ours, t_base = per_call(ours, base, seconds=4 * seconds)
+        row(f"{name} {label} batched N={N:,} (us/config)", t_ours / N, t_base / N, fmt="12.3f")
+        print(f"{'':56} (velkin's batch: {batch_cpu(ours, N) * 1e6:.3f} us/config of CPU on {THREADS} threads)")
+        ratios[key] = t_base / t_ours
+    return ratios
 
 
 def main():
@@ -111,18 +122,19 @@ def main():
     ap.add_argument("--quick", action="store_true", help="short run (smoke test)")
     args = ap.parse_args()
     seconds = 0.3 if args.quick else 2.0
-    N = 1_000 if args.quick else 10_000
+    N = 10_000 if args.quick else 100_000
     rng = np.random.default_rng(0)
-    print(f"{'case':46} {'velkin':>12} {'pinocchio':>12} {'speed-up':>9}")
+    print(f"{'case':56} {'velkin':>12} {'pinocchio':>12} {'speed-up':>9}")
     for name, robot, model in (
         ("ur5e", load_robot(UR5E_URDF), pin.buildModelFromUrdf(UR5E_URDF)),
         ("panda", load_robot("panda"), pinocchio_model(load_robot("panda"))),
     ):
-        rnea_ratio, gravity_ratio, batch = dynamics_rows(name, robot, model, seconds, N, rng)
-        print(f"{'':46} targets: RNEA {rnea_ratio:.2f}x and g(q) {gravity_ratio:.2f}x Pinocchio's time (<= 1.0x); "
-              f"batched RNEA {batch:.1f}x a Pinocchio loop's throughput (>= 3x)")
+        r = dynamics_rows(name, robot, model, seconds, N, rng)
+        print(f"{'':56} targets: workspace RNEA {r['rnea ws']:.2f}x and g(q) {r['g ws']:.2f}x Pinocchio's time (<= 1.0x)")
+        print(f"{'':56}          one-line rnea / gravity_torques / mass_matrix {r['rnea']:.2f}x / {r['g']:.2f}x / {r['M']:.2f}x Pinocchio's time (<= 1.5x)")
+        print(f"{'':56}          batched RNEA / g / M {r['rnea batch']:.1f}x / {r['g batch']:.1f}x / {r['M batch']:.1f}x a Pinocchio loop's throughput (>= 3x)")
 
-    print(f"{'case':46} {'velkin':>12} {'baseline':>12} {'speed-up':>9}")
+    print(f"{'case':56} {'velkin':>12} {'baseline':>12} {'speed-up':>9}")
     timings = []
     for name, traj in (
         ("quintic", quintic(np.zeros(7), rng.uniform(-2, 2, 7), 2.0)),
@@ -134,7 +146,7 @@ def main():
         ours_t, base_t = per_call(lambda: traj.sample(dt), lambda: naive_sample(traj, t), seconds=seconds)
         timings.append(ours_t)
         row(f"{name} sample 1,000 x 7 (ms)", ours_t, base_t, unit=1e3, fmt="12.3f")
-    print(f"{'':46} target: sampling <= 1 ms (" + " / ".join(f"{x * 1e3:.2f}x" for x in timings) + " the target here)")
+    print(f"{'':56} target: sampling <= 1 ms (" + " / ".join(f"{x * 1e3:.2f}x" for x in timings) + " the target here)")
 
 
 if __name__ == "__main__":

@@ -8,18 +8,20 @@ writes without a library: standard-DH matrices chained with numpy and columns z 
 numpy.cross (Spong eq. 4.60). Each figure is the median of 3 rounds.
 
 Targets (issue 10): one Jacobian <= 1.0x Pinocchio's time (velkin's allocation-free
-``KinematicsWorkspace.jacobian``; the allocating ``jacobian()`` is printed too); batched N = 100,000
->= 3x the throughput of a Pinocchio loop.
+``KinematicsWorkspace.jacobian``); batched N = 100,000 >= 3x the throughput of a Pinocchio loop. Issue 20: the
+one-line ``jacobian(robot, q)`` and ``fk(robot, q)`` (a new array each call) <= 1.5x Pinocchio's
+``computeFrameJacobian`` and ``forwardKinematics`` + ``updateFramePlacement`` (+ ``homogeneous``, its 4x4).
+Timings alternate between the two functions of each row (``timing.per_call``, median of 3 rounds).
 """
 
 import argparse
-import time
 
 import numpy as np
 import pinocchio as pin
 from pinocchio_model import pinocchio_model
+from timing import per_call
 
-from velkin_core import jacobian, load_robot
+from velkin_core import fk, jacobian, load_robot
 from velkin_core.kinematics import KinematicsWorkspace
 from velkin_core.robots.builtins import BUILTINS
 
@@ -49,24 +51,9 @@ def naive_jacobian(dh_rows, q):
     return J
 
 
-def per_call(fn, seconds, rounds=3):
-    """Median over ``rounds`` of the mean time per call (s), after a calibration run of seconds / 10."""
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds / 10:
-        fn()
-        n += 1
-    times = []
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        times.append((time.perf_counter() - t0) / n)
-    return float(np.median(times))
-
-
 def row(case, ours, base, unit="us/call", better="lower"):
     """One line: velkin's time, the baseline's, and velkin / baseline (a time ratio: < 1 is faster)."""
-    print(f"{case + f' ({unit})':52} {ours * 1e6:10.3f} {base * 1e6:10.3f} {ours / base:9.2f}x")
+    print(f"{case + f' ({unit})':70} {ours * 1e6:10.3f} {base * 1e6:10.3f} {ours / base:9.2f}x")
 
 
 def main():
@@ -76,7 +63,7 @@ def main():
     seconds = 0.3 if args.quick else 2.0
     N = 10_000 if args.quick else 100_000
     rng = np.random.default_rng(0)
-    print(f"{'case':52} {'velkin':>10} {'baseline':>10} {'ratio':>10}   (ratio = velkin time / baseline time)")
+    print(f"{'case':70} {'velkin':>10} {'baseline':>10} {'ratio':>10}   (ratio = velkin time / baseline time)")
     for name in ("ur5e", "panda"):
         robot = load_robot(name)
         q = rng.uniform(-2, 2, robot.n)
@@ -84,21 +71,32 @@ def main():
         model = pinocchio_model(robot)
         data, tool = model.createData(), model.getFrameId("tool")
         ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        assert np.allclose(pin.computeFrameJacobian(model, data, q, tool, ref), jacobian(robot, q), atol=1e-12)
+        pin_jacobian_at = lambda x: pin.computeFrameJacobian(model, data, x, tool, ref)  # noqa: E731
+        pin_jacobian = lambda: pin_jacobian_at(q)  # noqa: E731
+        assert np.allclose(pin_jacobian(), jacobian(robot, q), atol=1e-12)
         workspace = KinematicsWorkspace(robot)
-        t_ws = per_call(lambda: workspace.jacobian(q), seconds)
-        t_fn = per_call(lambda: jacobian(robot, q), seconds)
-        t_pin = per_call(lambda: pin.computeFrameJacobian(model, data, q, tool, ref), seconds)
+
+        def pin_fk():
+            pin.forwardKinematics(model, data, q)
+            return pin.updateFramePlacement(model, data, tool).homogeneous
+
+        assert np.allclose(pin_fk(), fk(robot, q), atol=1e-12)
+        t_ws, t_pin = per_call(lambda: workspace.jacobian(q), pin_jacobian, seconds=seconds)
         row(f"{name} one Jacobian, workspace vs pinocchio", t_ws, t_pin)
-        row(f"{name} one Jacobian, jacobian() vs pinocchio", t_fn, t_pin)
-        t_batch = per_call(lambda: jacobian(robot, Q), seconds, rounds=3) / N
-        t_pin_loop = per_call(lambda: [pin.computeFrameJacobian(model, data, x, tool, ref) for x in Q[:1000]], seconds) / 1000
+        t_fn, t_pin_fn = per_call(lambda: jacobian(robot, q), pin_jacobian, seconds=seconds)
+        row(f"{name} one Jacobian, one-line jacobian() vs pinocchio", t_fn, t_pin_fn)
+        t_fk, t_pin_fk = per_call(lambda: fk(robot, q), pin_fk, seconds=seconds)
+        row(f"{name} one tool pose, one-line fk() vs pinocchio FK + frame", t_fk, t_pin_fk)
+        print(f"{'':70} one-line: jacobian() {t_fn / t_pin_fn:.2f}x, fk() {t_fk / t_pin_fk:.2f}x Pinocchio's time (target <= 1.5x)")
+        t_batch, t_pin_loop = per_call(lambda: jacobian(robot, Q), lambda: [pin_jacobian_at(x) for x in Q[:1000]], seconds=seconds)
+        t_batch, t_pin_loop = t_batch / N, t_pin_loop / 1000
         row(f"{name} batched N={N} vs a pinocchio loop", t_batch, t_pin_loop, "us/config")
-        print(f"{'':52} throughput {t_pin_loop / t_batch:.1f}x a pinocchio loop (target >= 3x)")
+        print(f"{'':70} throughput {t_pin_loop / t_batch:.1f}x a pinocchio loop (target >= 3x)")
         if name in BUILTINS and "joints" in BUILTINS[name] and BUILTINS[name].get("convention", "standard") == "standard":
             rows = BUILTINS[name]["joints"]
             assert np.allclose(naive_jacobian(rows, q), jacobian(robot, q), atol=1e-12)
-            row(f"{name} one Jacobian, workspace vs numpy DH", t_ws, per_call(lambda: naive_jacobian(rows, q), seconds))
+            t_ws, t_naive = per_call(lambda: workspace.jacobian(q), lambda: naive_jacobian(rows, q), seconds=seconds)
+            row(f"{name} one Jacobian, workspace vs numpy DH", t_ws, t_naive)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 CHUNK = 4096  # configurations per task: milliseconds of work against the pool's ~20 us per task
 _PREFIX = "velkin-batch"
-_POOL = ThreadPoolExecutor(max(1, min(os.cpu_count() or 1, 8)), thread_name_prefix=_PREFIX)
+THREADS = max(1, min(os.cpu_count() or 1, 8))  # the pool's threads
+_POOL = ThreadPoolExecutor(THREADS, thread_name_prefix=_PREFIX)
 
 
 def in_chunks(run, N, chunk=CHUNK):
