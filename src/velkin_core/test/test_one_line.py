@@ -1,6 +1,6 @@
 """The one-line API without ``workspace=`` (jacobian, fk, rnea, gravity_torques, mass_matrix): the same bytes as the
 workspaces and the batches, a new array the caller owns each call, correct under concurrent threads, the robot's
-borrowed workspaces neither leaked nor pickled; and the dynamics batches, computed in chunks on threads, equal
+per-thread workspaces neither leaked nor pickled; and the dynamics batches, computed in chunks on threads, equal
 to a loop over their rows."""
 
 import gc
@@ -15,6 +15,7 @@ from velkin_core import VelkinError, fk, gravity_torques, jacobian, load_robot, 
 from velkin_core.batches import CHUNK, _POOL
 from velkin_core.dynamics import DynamicsWorkspace, coriolis_matrix, coriolis_torques
 from velkin_core.kinematics import FRAMES, KinematicsWorkspace
+from velkin_core.thread_workspaces import KEEP
 
 NAMES = ("ur5e", "panda", "puma560")
 
@@ -93,10 +94,12 @@ def test_concurrent_threads_with_different_configurations_each_get_their_own_res
         w.join(timeout=300)
     assert not any(w.is_alive() for w in workers), "a worker hung"
     assert not wrong, wrong[:10]
-    assert all(1 <= len(idle) <= threads for idle in robot.workspace_pools.values()), {k: len(v) for k, v in robot.workspace_pools.items()}
+    mine = [robot.thread_workspaces[w.ident] for w in workers]
+    assert all(m.keys() == {"base", "tool", "space", "dynamics"} for m in mine)
+    assert len({id(ws) for m in mine for ws in m.values()}) == 4 * threads, "threads shared a workspace"
 
 
-def test_bad_input_names_the_field_and_leaves_no_workspace_behind():
+def test_bad_input_names_the_field_and_leaves_the_workspaces_working():
     robot = load_robot("ur5e")
     good = np.zeros(6)
     for call, field in (
@@ -113,8 +116,10 @@ def test_bad_input_names_the_field_and_leaves_no_workspace_behind():
         with pytest.raises(VelkinError) as error:
             call()
         assert str(error.value).startswith(field), str(error.value)
-    assert set(robot.workspace_pools) <= {"base", "dynamics"}, robot.workspace_pools.keys()
-    assert all(len(idle) == 1 for idle in robot.workspace_pools.values()), "a failed call kept its workspace"
+    assert robot.thread_workspaces[threading.get_ident()].keys() == {"base", "dynamics"}  # no workspace for a bad frame
+    q = np.full(6, 0.4)
+    assert same_bytes(jacobian(robot, q), KinematicsWorkspace(robot).jacobian(q))
+    assert same_bytes(rnea(robot, q, q, q), DynamicsWorkspace(robot).rnea(q, q, q))
 
 
 def test_other_inputs_still_take_the_general_path():
@@ -132,12 +137,12 @@ def test_a_robot_used_by_the_one_line_api_pickles_and_is_freed_when_dropped():
     q = np.full(6, 0.3)
     expected = rnea(robot, q, q, q), jacobian(robot, q)
     copy = pickle.loads(pickle.dumps(robot))
-    assert copy.workspace_pools == {} and not copy.chain.flags.writeable
+    assert robot.thread_workspaces and copy.thread_workspaces == {} and not copy.chain.flags.writeable
     assert same_bytes(rnea(copy, q, q, q), expected[0]) and same_bytes(jacobian(copy, q), expected[1])
     alive = weakref.ref(robot)
     del robot, copy
     gc.collect()
-    assert alive() is None, "the borrowed workspaces keep their robot alive"
+    assert alive() is None, "the per-thread workspaces keep their robot alive"
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -164,3 +169,15 @@ def test_a_batch_started_from_a_pool_thread_runs_there_instead_of_waiting_on_the
     expected = gravity_torques(robot, Q)
     inner = [_POOL.submit(gravity_torques, robot, Q) for _ in range(8)]  # more tasks than pool threads
     assert all(same_bytes(f.result(timeout=300), expected) for f in inner)
+
+
+def test_the_workspaces_of_ended_threads_are_dropped_once_many_are_kept():
+    robot = load_robot("ur5e")
+    q = np.full(6, 0.2)
+    expected = gravity_torques(robot, q)
+    for _ in range(3 * KEEP):
+        worker = threading.Thread(target=lambda: gravity_torques(robot, q))
+        worker.start()
+        worker.join(timeout=60)
+    assert len(robot.thread_workspaces) <= KEEP + 1
+    assert same_bytes(gravity_torques(robot, q), expected)

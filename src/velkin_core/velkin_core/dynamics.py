@@ -14,8 +14,8 @@ spatial vectors about the base origin (Featherstone 2008, ch. 2, in velkin's row
 checks arguments and owns buffers. q, q_dot, q_ddot are (n,) or a batch (N, n); a batch runs in chunks on every
 core (``batches``).
 ``DynamicsWorkspace`` is Pinocchio's Data: the packed inertias, the scratch and compiled entry
-points of one robot. A call without ``workspace=`` borrows one of the robot's (``workspace_pool``: made once,
-thread-safe) and returns a new array; ``rnea(robot, q, qd, qdd)``, ``gravity_torques(robot, q)`` and
+points of one robot. A call without ``workspace=`` computes in the calling thread's workspace of the robot
+(``thread_workspaces``: made once per thread) and returns a new array; ``rnea(robot, q, qd, qdd)``, ``gravity_torques(robot, q)`` and
 ``mass_matrix(robot, q)`` of one configuration go straight to its ``new_*`` entry points.
 """
 
@@ -28,7 +28,7 @@ from .jdot import jacobian_dot
 from .jit import any_layout, specialization
 from .kinematics import jacobian
 from .statics import check_wrench
-from .workspace_pool import borrow
+from .thread_workspaces import mine
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 GRAVITY.flags.writeable = False
@@ -149,17 +149,13 @@ def _ready(q):
 
 
 def _in_workspace(robot, workspace, compute, *args):
-    """compute(robot, ws, *args) in the caller's workspace (refused if it is another robot's) or, without one, in a
-    workspace borrowed from the robot's idle ones (``workspace_pool``: thread-safe, no per-call scratch)."""
-    if workspace is not None:
-        if workspace.robot is not robot:
-            raise VelkinError(f"workspace: built for robot {workspace.robot.name!r}, not for {robot.name!r}")
-        return compute(robot, workspace, *args)
-    idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
-    try:
-        return compute(robot, ws, *args)
-    finally:
-        idle.append(ws)
+    """compute(robot, ws, *args) in the caller's workspace (refused if it is another robot's) or, without one, in
+    the calling thread's workspace of the robot (``thread_workspaces``: no per-call scratch)."""
+    if workspace is None:
+        return compute(robot, mine(robot, "dynamics", DynamicsWorkspace), *args)
+    if workspace.robot is not robot:
+        raise VelkinError(f"workspace: built for robot {workspace.robot.name!r}, not for {robot.name!r}")
+    return compute(robot, workspace, *args)
 
 
 def _states(robot, q, *rates):
@@ -221,11 +217,7 @@ def rnea(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, frame="base", workspac
     ``DynamicsWorkspace`` of this robot.
     """
     if workspace is None and gravity is GRAVITY and wrench is None:
-        idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
-        try:
-            return ws.new_rnea(q, qd, qdd)
-        finally:
-            idle.append(ws)
+        return mine(robot, "dynamics", DynamicsWorkspace).new_rnea(q, qd, qdd)
     return _in_workspace(robot, workspace, _rnea_at, q, qd, qdd, gravity, wrench, frame)
 
 
@@ -252,11 +244,7 @@ def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
     axis (``rigid_body.gravity_into``).
     """
     if workspace is None and gravity is GRAVITY:
-        idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
-        try:
-            return ws.new_gravity_torques(q)
-        finally:
-            idle.append(ws)
+        return mine(robot, "dynamics", DynamicsWorkspace).new_gravity_torques(q)
     return _in_workspace(robot, workspace, _gravity_at, q, gravity)
 
 
@@ -295,11 +283,7 @@ def mass_matrix(robot, q, workspace=None):
     (``rigid_body.mass_matrix_into``).
     """
     if workspace is None:
-        idle, ws = borrow(robot, "dynamics", DynamicsWorkspace)
-        try:
-            return ws.new_mass_matrix(q)
-        finally:
-            idle.append(ws)
+        return mine(robot, "dynamics", DynamicsWorkspace).new_mass_matrix(q)
     return _in_workspace(robot, workspace, _mass_matrix_at, q)
 
 

@@ -12,7 +12,8 @@ prismatic [z_i; 0], with z_i the joint axis and o_i a point on it, both in the b
 The arithmetic is compiled (velkin_core.chain); this module checks arguments and owns buffers.
 ``KinematicsWorkspace`` is the allocation-free form for hot loops (Pinocchio's Data): it binds one
 reference frame and returns its own buffers. ``jacobian(robot, q)`` and ``fk(robot, q)`` of one configuration
-(tool point, no link or point given) borrow a workspace of the robot (``workspace_pool``) and compute into a new array.
+(tool point, no link or point given) compute in the calling thread's workspace of the robot (``thread_workspaces``)
+into a new array.
 """
 
 import numpy as np
@@ -20,7 +21,7 @@ import numpy as np
 from . import chain
 from .errors import VelkinError
 from .jit import any_layout, specialization
-from .workspace_pool import borrow
+from .thread_workspaces import mine
 
 FRAMES = ("base", "tool", "space")
 _FRAME_CODES = {"base": chain.BASE, "tool": chain.TOOL, "space": chain.SPACE}
@@ -175,12 +176,8 @@ def link_poses(robot, q):
 
 def fk(robot, q, frame=None):
     """Pose of a named frame (default: the tip/tool) in the base frame: (4, 4) or (N, 4, 4)."""
-    if frame is None and type(q) is np.ndarray and q.ndim == 1:  # the tool pose of one configuration: a borrowed workspace
-        idle, workspace = borrow(robot, "base", KinematicsWorkspace)
-        try:
-            return workspace.new_pose(q)
-        finally:
-            idle.append(workspace)
+    if frame is None and type(q) is np.ndarray and q.ndim == 1:  # the tool pose of one configuration: this thread's workspace
+        return mine(robot, "base", KinematicsWorkspace).new_pose(q)
     q = _checked(robot, q)
     k, target = reference_target(robot, frame)
     if q.ndim == 1:
@@ -203,11 +200,7 @@ def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
     (its origin, not the point).
     """
     if link is None and point is None and not with_pose and type(q) is np.ndarray and q.ndim == 1 and frame in FRAMES:
-        idle, workspace = borrow(robot, frame, KinematicsWorkspace, frame)  # one configuration at the tool: a borrowed workspace
-        try:
-            return workspace.new_jacobian(q)
-        finally:
-            idle.append(workspace)
+        return mine(robot, frame, KinematicsWorkspace, frame).new_jacobian(q)  # one configuration at the tool: this thread's workspace
     code = frame_code(frame)
     q = _checked(robot, q)
     k, target = reference_target(robot, link, point)

@@ -84,8 +84,8 @@ class Robot:
     (link index, 4x4)), limit arrays ``lower``, ``upper``, ``velocity_limits``, ``effort_limits``,
     and ``is_revolute`` (bool array). ``branches`` (an ``inertia.Branches`` or None): the bodies the links
     carry off the chain, and ``branch_joint_names``, the movable joints they hang from (``with_branch_positions``).
-    ``workspace_pools``: the idle workspaces the one-line functions borrow (``workspace_pool``); scratch, not model:
-    it is left out when a Robot is pickled or copied.
+    ``thread_workspaces``: the workspaces of the one-line functions, per thread (``thread_workspaces``); scratch,
+    not model: it is left out when a Robot is pickled or copied.
     """
 
     def __init__(self, name, joints, tool=None, base="base_link", tip="tool0", frames=None, branches=None):
@@ -143,12 +143,12 @@ class Robot:
         self.branches = branches
         self.branch_joint_names = () if branches is None else branches.joint_names
         self._precompute()
-        self.workspace_pools = {}
+        self.thread_workspaces = {}
 
     def __getstate__(self):
-        """The model without its idle workspaces (compiled entry points and buffers: scratch, not picklable)."""
+        """The model without its workspaces (compiled entry points and buffers: scratch, not picklable)."""
         state = self.__dict__.copy()
-        state["workspace_pools"] = {}
+        state["thread_workspaces"] = {}
         return state
 
     def __setstate__(self, state):
