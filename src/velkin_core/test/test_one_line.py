@@ -74,7 +74,7 @@ def test_each_call_returns_a_new_array_the_caller_owns(name):
 
 def test_concurrent_threads_with_different_configurations_each_get_their_own_results():
     robot = load_robot("panda")
-    threads, calls = 4, 400
+    threads, calls = 4, 1000
     Q, Qd, Qdd = states(robot, threads * calls, seed=2)
     cases = one_line_calls(robot)
     expected = {what: [one_line(*x).copy() for x in zip(Q, Qd, Qdd)] for what, one_line, _ in cases}

@@ -200,7 +200,7 @@ def jacobian(robot, q, frame="base", link=None, point=None, with_pose=False):
     (its origin, not the point).
     """
     if link is None and point is None and not with_pose and type(q) is np.ndarray and q.ndim == 1 and frame in FRAMES:
-        return mine(robot, frame, KinematicsWorkspace, frame).new_jacobian(q)  # one configuration at the tool: this thread's workspace
+        return mine(robot, frame, KinematicsWorkspace, frame).new_jacobian(q)  # at the tool: this thread's workspace
     code = frame_code(frame)
     q = _checked(robot, q)
     k, target = reference_target(robot, link, point)
