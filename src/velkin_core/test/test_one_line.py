@@ -4,6 +4,7 @@ per-thread workspaces neither leaked nor pickled; and the dynamics batches, comp
 to a loop over their rows."""
 
 import gc
+import multiprocessing
 import pickle
 import threading
 import weakref
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 from velkin_core import VelkinError, fk, gravity_torques, jacobian, load_robot, mass_matrix, rnea
-from velkin_core.batches import CHUNK, _POOL
+from velkin_core.batches import CHUNK, executor
 from velkin_core.dynamics import DynamicsWorkspace, coriolis_matrix, coriolis_torques
 from velkin_core.kinematics import FRAMES, KinematicsWorkspace
 from velkin_core.thread_workspaces import KEEP
@@ -167,8 +168,29 @@ def test_a_batch_started_from_a_pool_thread_runs_there_instead_of_waiting_on_the
     robot = load_robot("ur5e")
     Q = states(robot, 3 * CHUNK, seed=5)[0]
     expected = gravity_torques(robot, Q)
-    inner = [_POOL.submit(gravity_torques, robot, Q) for _ in range(8)]  # more tasks than pool threads
+    inner = [executor().submit(gravity_torques, robot, Q) for _ in range(8)]  # more tasks than pool threads
     assert all(same_bytes(f.result(timeout=300), expected) for f in inner)
+
+
+def _batch_in_child(robot, Q, expected, done):
+    done.put(same_bytes(gravity_torques(robot, Q), expected))
+
+
+def test_a_forked_child_runs_batches_on_its_own_pool():
+    robot = load_robot("ur5e")
+    Q = states(robot, 3 * CHUNK, seed=6)[0]
+    expected = gravity_torques(robot, Q)  # the parent's pool has started its threads
+    fork = multiprocessing.get_context("fork")
+    done = fork.Queue()
+    child = fork.Process(target=_batch_in_child, args=(robot, Q, expected, done))
+    child.start()
+    try:
+        assert done.get(timeout=300) is True
+    finally:
+        child.join(timeout=60)
+        if child.is_alive():
+            child.kill()
+    assert child.exitcode == 0
 
 
 def test_the_workspaces_of_ended_threads_are_dropped_once_many_are_kept():
