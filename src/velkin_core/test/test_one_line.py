@@ -73,6 +73,19 @@ def test_each_call_returns_a_new_array_the_caller_owns(name):
         assert not np.shares_memory(again, first), what
 
 
+def test_the_functions_given_a_workspace_return_new_arrays_with_its_methods_bytes():
+    robot = load_robot("panda")
+    ws = DynamicsWorkspace(robot)
+    for q, qd, qdd in zip(*states(robot, 20, seed=7)):
+        for ours, method in ((rnea(robot, q, qd, qdd, workspace=ws), lambda: ws.rnea(q, qd, qdd)),
+                             (gravity_torques(robot, q, workspace=ws), lambda: ws.gravity_torques(q)),
+                             (mass_matrix(robot, q, ws), lambda: ws.mass_matrix(q))):
+            buffer = method()
+            assert same_bytes(ours, buffer) and not np.shares_memory(ours, buffer)
+    with pytest.raises(VelkinError, match="workspace: built for robot 'ur5e'"):
+        rnea(robot, q, qd, qdd, workspace=DynamicsWorkspace(load_robot("ur5e")))
+
+
 def test_concurrent_threads_with_different_configurations_each_get_their_own_results():
     robot = load_robot("panda")
     threads, calls = 4, 1000

@@ -15,8 +15,8 @@ checks arguments and owns buffers. q, q_dot, q_ddot are (n,) or a batch (N, n); 
 core (``batches``).
 ``DynamicsWorkspace`` is Pinocchio's Data: the packed inertias, the scratch and compiled entry
 points of one robot. A call without ``workspace=`` computes in the calling thread's workspace of the robot
-(``thread_workspaces``: made once per thread) and returns a new array; ``rnea(robot, q, qd, qdd)``, ``gravity_torques(robot, q)`` and
-``mass_matrix(robot, q)`` of one configuration go straight to its ``new_*`` entry points.
+(``thread_workspaces``: made once per thread) and returns a new array; ``rnea``, ``gravity_torques`` (default
+gravity, no tip wrench) and ``mass_matrix`` of one configuration go straight to the workspace's ``new_*`` entry points.
 """
 
 import numpy as np
@@ -107,8 +107,8 @@ class DynamicsWorkspace:
                     and rnea_into(chain, bodies, q, qd, qdd, boundary, poses, work, out)):
                 return out  # the kernel checked the lengths and values
             if fresh:
-                return rnea(robot, q, qd, qdd, workspace=self)  # converts, or raises naming the field
-            tau[:] = rnea(robot, *_single(robot, q, qd, qdd), workspace=self)
+                return _rnea_at(robot, self, q, qd, qdd, GRAVITY, None, "base")  # converts, or raises naming the field
+            tau[:] = _rnea_at(robot, self, *_single(robot, q, qd, qdd), GRAVITY, None, "base")
             return tau
 
         def gravity_torques_method(q):
@@ -117,8 +117,8 @@ class DynamicsWorkspace:
             if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and gravity_into(chain, bodies, q, boundary, poses, out):
                 return out
             if fresh:
-                return gravity_torques(robot, q, workspace=self)
-            tau[:] = gravity_torques(robot, *_single(robot, q), workspace=self)
+                return _gravity_at(robot, self, q, GRAVITY)
+            tau[:] = _gravity_at(robot, self, *_single(robot, q), GRAVITY)
             return tau
 
         def mass_matrix_method(q):
@@ -127,8 +127,8 @@ class DynamicsWorkspace:
             if type(q) is ndarray and q.dtype is float64 and q.ndim == 1 and mass_matrix_into(chain, bodies, q, poses, work, mats, out):
                 return out
             if fresh:
-                return mass_matrix(robot, q, workspace=self)
-            M[:] = mass_matrix(robot, *_single(robot, q), workspace=self)
+                return _mass_matrix_at(robot, self, q)
+            M[:] = _mass_matrix_at(robot, self, *_single(robot, q))
             return M
 
         return rnea_method, gravity_torques_method, mass_matrix_method
@@ -148,14 +148,19 @@ def _ready(q):
     return type(q) is np.ndarray and q.dtype is _FLOAT and q.ndim == 1
 
 
-def _in_workspace(robot, workspace, compute, *args):
-    """compute(robot, ws, *args) in the caller's workspace (refused if it is another robot's) or, without one, in
-    the calling thread's workspace of the robot (``thread_workspaces``: no per-call scratch)."""
+def _workspace_of(robot, workspace):
+    """The caller's workspace (refused if it is another robot's) or, without one, the calling thread's workspace of the
+    robot (``thread_workspaces``: no per-call scratch)."""
     if workspace is None:
-        return compute(robot, mine(robot, "dynamics", DynamicsWorkspace), *args)
+        return mine(robot, "dynamics", DynamicsWorkspace)
     if workspace.robot is not robot:
         raise VelkinError(f"workspace: built for robot {workspace.robot.name!r}, not for {robot.name!r}")
-    return compute(robot, workspace, *args)
+    return workspace
+
+
+def _in_workspace(robot, workspace, compute, *args):
+    """compute(robot, ws, *args) in ``_workspace_of(robot, workspace)``."""
+    return compute(robot, _workspace_of(robot, workspace), *args)
 
 
 def _states(robot, q, *rates):
@@ -216,8 +221,9 @@ def rnea(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, frame="base", workspac
     ``wrench`` (optional) is the tip wrench in ``frame`` (module docstring), ``workspace`` a
     ``DynamicsWorkspace`` of this robot.
     """
-    if workspace is None and gravity is GRAVITY and wrench is None:
-        return mine(robot, "dynamics", DynamicsWorkspace).new_rnea(q, qd, qdd)
+    if gravity is GRAVITY and wrench is None:  # the compiled entry point, into a new array
+        ws = mine(robot, "dynamics", DynamicsWorkspace) if workspace is None else _workspace_of(robot, workspace)
+        return ws.new_rnea(q, qd, qdd)
     return _in_workspace(robot, workspace, _rnea_at, q, qd, qdd, gravity, wrench, frame)
 
 
@@ -243,8 +249,9 @@ def gravity_torques(robot, q, gravity=GRAVITY, workspace=None):
     RNEA at rest, tau_i = S_i . sum_{j>=i} [-m_j gravity; c_j x (-m_j gravity)], the weights' moment about joint i's
     axis (``rigid_body.gravity_into``).
     """
-    if workspace is None and gravity is GRAVITY:
-        return mine(robot, "dynamics", DynamicsWorkspace).new_gravity_torques(q)
+    if gravity is GRAVITY:
+        ws = mine(robot, "dynamics", DynamicsWorkspace) if workspace is None else _workspace_of(robot, workspace)
+        return ws.new_gravity_torques(q)
     return _in_workspace(robot, workspace, _gravity_at, q, gravity)
 
 
@@ -282,9 +289,8 @@ def mass_matrix(robot, q, workspace=None):
     M_ij = S_i^T Phi^c_k S_j with k = max(i, j) and Phi^c_k the inertia of links k..n as one rigid body
     (``rigid_body.mass_matrix_into``).
     """
-    if workspace is None:
-        return mine(robot, "dynamics", DynamicsWorkspace).new_mass_matrix(q)
-    return _in_workspace(robot, workspace, _mass_matrix_at, q)
+    ws = mine(robot, "dynamics", DynamicsWorkspace) if workspace is None else _workspace_of(robot, workspace)
+    return ws.new_mass_matrix(q)
 
 
 def _coriolis_matrix_at(robot, ws, q, qd):
