@@ -64,8 +64,9 @@ class DynamicsWorkspace:
     the default gravity, the tool transform, no tip wrench), the kernels' scratch and their compiled
     entry points for one configuration. The module's functions given this workspace return new
     arrays; its own methods ``rnea``, ``gravity_torques`` and ``mass_matrix`` (default gravity, no tip
-    wrench; bound per workspace, ``_bound_methods``) return the workspace's buffers, overwritten by the next call, as Pinocchio's Data does;
-    ``new_rnea``, ``new_gravity_torques`` and ``new_mass_matrix`` are the same into a new array each call. Like Pinocchio's Data, a workspace serves one thread at a time.
+    wrench; bound per workspace, ``_bound_methods``) return the workspace's buffers, overwritten by the next call,
+    as Pinocchio's Data does; ``new_rnea``, ``new_gravity_torques`` and ``new_mass_matrix`` are the same into a new
+    array each call. Like Pinocchio's Data, a workspace serves one thread at a time.
     Raises VelkinError (``require_inertia``) if a link has no inertial parameters.
     """
 
