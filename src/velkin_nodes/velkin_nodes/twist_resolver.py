@@ -57,6 +57,7 @@ from .command_modes import CommandModes, JointJog, PoseTarget, Smoother
 from .node.base import VelkinNode
 from .node.executable import run_node
 from .node.input_accounting import frame_name
+from .node.newest_command import NewestCommand
 from .node.qos import DEFAULT_QOS
 
 # status -> (diagnostic level, message); "timed_out" (no fresh command: stopped) is the normal idle state.
@@ -69,7 +70,7 @@ STATUSES = {
     "reached": ("OK", "at the target pose, within the tolerances"),
 }
 DEFAULT_INTEGRATE_RANGE = math.pi  # initial positions clipped into the limits
-COMMAND_QOS = 1000  # commands queued for the node: half a second at 2 kHz (a backlog is coalesced, not resolved one by one)
+COMMAND_QOS = 1000  # commands queued for the node: half a second at 2 kHz (a backlog is skipped to its newest)
 EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on average, bursts of 3; more coalesce
 
 
@@ -145,11 +146,13 @@ class TwistResolver(VelkinNode):
             self.pub_joint_states = self.create_publisher(JointState, "joint_states", DEFAULT_QOS)
         else:
             self.create_subscription(JointState, "joint_states", self.safe(self.on_joint_state), DEFAULT_QOS)
-        # A deep queue: a command stream at 1-2 kHz must survive a scheduling hiccup of tens of ms without loss.
-        self.create_subscription(TwistStamped, "~/twist_cmd", self.safe(self.on_twist), COMMAND_QOS)
-        self.create_subscription(Twist, "~/twist_cmd_unstamped", self.safe(self.on_twist_unstamped), COMMAND_QOS)
-        self.create_subscription(PoseStamped, "~/pose_cmd", self.safe(self.on_pose), COMMAND_QOS)
-        self.create_subscription(JointState, "~/joint_jog", self.safe(self.on_jog), COMMAND_QOS)
+        # A deep queue: a command stream at 1-2 kHz must survive a scheduling hiccup of tens of ms without loss
+        # (every command is counted); the newest waiting command is the one acted on (node.newest_command).
+        commands = NewestCommand(self, COMMAND_QOS)
+        commands.subscribe(TwistStamped, "~/twist_cmd", self.on_twist, "bad_twist")
+        commands.subscribe(Twist, "~/twist_cmd_unstamped", self.on_twist_unstamped, "bad_twist")
+        commands.subscribe(PoseStamped, "~/pose_cmd", self.on_pose, "bad_pose")
+        commands.subscribe(JointState, "~/joint_jog", self.on_jog, "bad_jog")
         self.timer = None
         self.start_model()
         self._restart_timer()
@@ -283,43 +286,43 @@ class TwistResolver(VelkinNode):
             xi, frame = twist_stamped_to_array(msg)
         except VelkinError as e:
             self.drop("bad_twist", str(e))
-            return
-        self._command(xi, frame)
+            return None
+        return self._command(xi, frame)
 
     def on_twist_unstamped(self, msg):
         try:
             xi = twist_to_array(msg)
         except VelkinError as e:
             self.drop("bad_twist", str(e))
-            return
-        self._command(xi, self.p.unstamped_frame)
+            return None
+        return self._command(xi, self.p.unstamped_frame)
 
     def on_pose(self, msg):
         try:
             pose, frame = pose_stamped_to_matrix(msg)
         except VelkinError as e:
             self.drop("bad_pose", str(e))
-            return
+            return None
         frame = self._chain_frame(frame, "pose")
         if frame is None:
-            return
+            return None
         if frame != self.robot.base:
             if self.q is None:
                 self.drop("no_joint_states", f"pose in frame {frame!r} before joint_states: its pose in the base frame is not known")
-                return
+                return None
             pose = fk(self.robot, self.q, frame) @ pose  # where that frame is now: the target stays put from here
-        self._accept(PoseTarget(pose, frame))
+        return self._accept(PoseTarget(pose, frame))
 
     def on_jog(self, msg):
         if self.robot is None:
             self.drop("no_model", "joint jog before the robot model is known")
-            return
+            return None
         try:
             velocity, _ = joint_jog_to_velocities(msg, self.robot.joint_names)
         except VelkinError as e:
             self.drop("bad_jog", str(e))
-            return
-        self._accept(JointJog(velocity))
+            return None
+        return self._accept(JointJog(velocity))
 
     def _chain_frame(self, frame, what):
         """The frame name of a frame_id ("" = the base link), or None (dropped, counted) when it is not on the chain."""
@@ -334,11 +337,10 @@ class TwistResolver(VelkinNode):
 
     def _command(self, xi, frame):
         frame = self._chain_frame(frame, "twist")
-        if frame is not None:
-            self._accept((xi, frame))
+        return None if frame is None else self._accept((xi, frame))
 
     def _accept(self, command):
-        """The newest command of any mode replaces the one before; resolved at once when publish_on_command."""
+        """The newest command of any mode replaces the one before; resolved at once when publish_on_command. True."""
         self.command = command
         self.command_time = time.monotonic()
         self.counters["commands"] += 1
@@ -356,6 +358,7 @@ class TwistResolver(VelkinNode):
                 # superseded instead of each costing a step, so the node catches up instead of falling behind.
                 self._pending = True
                 self.counters["coalesced"] += 1
+        return True
 
     # ------------------------------------------------------------------ the control step
 
