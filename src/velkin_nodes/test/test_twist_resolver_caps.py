@@ -38,7 +38,7 @@ def resolve(node, q, xi, frame):
     node.q = q.copy()
     node.q_time = time.monotonic()
     node.command, node.command_time = (xi, frame or node.robot.base), time.monotonic()
-    node.step(event=False)
+    node.step()
     return node.qdot
 
 

@@ -6,11 +6,13 @@ velocity of the tool origin with components in that frame's axes) and ``~/twist_
 (geometry_msgs/Twist, in ``unstamped_frame``, for teleop_twist_keyboard's /cmd_vel by remapping); ``~/pose_cmd``
 (geometry_msgs/PoseStamped: the tool pose to servo to, in any frame of the chain, converted to the base frame on
 receipt) and ``~/joint_jog`` (sensor_msgs/JointState: names and velocities of any subset of the chain's joints);
-the newest command of any mode wins (velkin_nodes.command_modes). Feedback from
-``joint_states``, or with ``integrate: true`` the node integrates its own commands (a simulated arm) and
-publishes ``joint_states`` itself.
+the newest command of any mode wins (velkin_nodes.command_modes), and of a backlog only the newest is acted on
+(node.newest_command). Feedback from ``joint_states``, or with ``integrate: true`` the node integrates its own
+commands (a simulated arm that reaches each joint_command's position: one period per step) and publishes
+``joint_states`` itself.
 
-Each step (at ``rate``, and at once for each command when ``publish_on_command``) resolves the command with the
+Each step (at once for each command when ``publish_on_command``, at most one per period on average, bursts of
+EVENT_BURST; and at ``rate`` whenever commands do not step it: node.control_timer) resolves the command with the
 core's ``Resolver`` (adaptive damped least squares; velocity and position limits by saturation in the null
 space; task selection) for the control period dt = 1 / rate, and publishes ``~/joint_command``
 (sensor_msgs/JointState: position = current + qdot dt, velocity = qdot), optionally ``~/velocity_command``
@@ -55,6 +57,7 @@ from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
 from .command_modes import CommandModes, JointJog, PoseTarget, Smoother
 from .node.base import VelkinNode
+from .node.control_timer import ControlTimer
 from .node.executable import run_node
 from .node.input_accounting import frame_name
 from .node.newest_command import NewestCommand
@@ -132,8 +135,6 @@ class TwistResolver(VelkinNode):
         self.status = "waiting"
         self.modes = None
         self._step_stamp = None
-        self._events_this_period = 0
-        self._pending = False
         self._tokens = EVENT_BURST
         self._token_time = time.monotonic()
         self._last_status_pub = -math.inf
@@ -268,9 +269,9 @@ class TwistResolver(VelkinNode):
 
     def _restart_timer(self):
         if self.timer is not None:
-            self.destroy_timer(self.timer)
+            self.timer.destroy()
         self.dt = 1.0 / self.p.rate
-        self.timer = self.create_timer(self.dt, self.safe(self.on_timer, "control step"))
+        self.timer = ControlTimer(self, self.dt, self.on_timer)  # quiet while commands step the loop
 
     # ------------------------------------------------------------------ inputs
 
@@ -352,32 +353,26 @@ class TwistResolver(VelkinNode):
             self._token_time = now
             if self._tokens >= 1.0:
                 self._tokens -= 1.0
-                self.step(event=True)
+                self.step()
+                self.timer.stepped()
             else:
-                # A burst (a backlog after a hiccup): the next tick resolves the latest command; stale ones are
-                # superseded instead of each costing a step, so the node catches up instead of falling behind.
-                self._pending = True
+                # Faster than the rate: a later command or the next tick resolves the newest; this one is
+                # superseded instead of costing a step, so the node keeps pace instead of falling behind.
                 self.counters["coalesced"] += 1
         return True
 
     # ------------------------------------------------------------------ the control step
 
     def on_timer(self):
-        self._step_stamp = None
+        """A period without a command-driven step (ControlTimer): resolve the newest command (or stop) now."""
         if self.resolver is None or self.q is None:
             self._publish_status(time.monotonic())
             return
-        if self._events_this_period and not self._pending:
-            pass  # a command already produced this period's output
-        else:
-            self.step(event=False)
-        self._events_this_period = 0
-        self._pending = False
-        if self.p.integrate:
-            self._integrate()
+        self.step()
 
     def _integrate(self):
-        """The simulated arm: joint_states at q (with the velocity it moves at), then q advances by qdot dt."""
+        """The simulated arm, one period per step: joint_states at q (with the velocity it moves at), then q advances
+        by qdot dt, to the position the joint_command just published names."""
         if self.pub_joint_states.get_subscription_count():  # volatile: with no subscriber nobody would get it
             position, velocity = self._state_views
             position[:] = self.q
@@ -403,7 +398,7 @@ class TwistResolver(VelkinNode):
             return self.command, 1.0 - (age - timeout) / self.p.stop_time, "stopping"
         return None, 0.0, "timed_out"
 
-    def step(self, event):
+    def step(self):
         now = time.monotonic()
         robot = self.robot
         status = None
@@ -435,8 +430,8 @@ class TwistResolver(VelkinNode):
         self.qdot = qdot
         self.status = status
         self._publish(qdot)
-        if event:
-            self._events_this_period += 1
+        if self.p.integrate:
+            self._integrate()
         self._publish_status(now)
 
     def _stamp(self):
