@@ -99,3 +99,25 @@ def test_a_malformed_newest_gives_way_to_the_one_before(harness):
         if any(m.velocity):
             np.testing.assert_allclose(realised(m), twist(49), atol=1e-9)
             assert np.all(np.isfinite(m.position))
+
+
+def test_the_simulated_arm_reaches_each_command_while_commands_step_it(harness):
+    """integrate mode, commands faster than the rate (so they, not the timer, step the loop): each joint_states is
+    where the joint_command before it said the arm would be, position + qdot dt, and carries that command's qdot."""
+    node, out, (pub, _) = resolver(harness)
+    states = harness.record(JointState, "/joint_states", qos=5000)
+    assert harness.spin_until(lambda: states, LONG)
+    start = len(out)
+    for k in range(1, 201):
+        pub.publish(array_to_twist_stamped(twist(k), ""))
+        harness.spin_for(0.003)
+    assert harness.spin_until(lambda: len(out) >= start + 50 and len(states) >= 50, LONG)
+    commands = {tuple(m.velocity): np.array(m.position) for m in out}
+    pairs = 0
+    for before, after in zip(states, states[1:]):
+        q, qd = np.array(before.position), np.array(before.velocity)
+        np.testing.assert_allclose(after.position, q + qd * 0.01, rtol=0, atol=1e-12)
+        if any(qd):  # the command published at q with this velocity named the position the arm then reached
+            np.testing.assert_allclose(commands[tuple(before.velocity)], after.position, rtol=0, atol=1e-12)
+            pairs += 1
+    assert pairs >= 20
