@@ -8,4 +8,6 @@
 - ``kernel_warmup``: the node's compiled kernels loaded before its first subscription.
 - ``executable``: ``run_node`` (init, spin, signals, shutdown, exit status) and ``make_executor``.
 - ``qos``: the QoS profiles of velkin's topics.
+- ``newest_command``: command subscriptions where the newest waiting command wins (a backlog is skipped, not worked off).
+- ``control_timer``: a control loop's timer that stays quiet while commands step the loop.
 """
