@@ -6,11 +6,13 @@ velocity of the tool origin with components in that frame's axes) and ``~/twist_
 (geometry_msgs/Twist, in ``unstamped_frame``, for teleop_twist_keyboard's /cmd_vel by remapping); ``~/pose_cmd``
 (geometry_msgs/PoseStamped: the tool pose to servo to, in any frame of the chain, converted to the base frame on
 receipt) and ``~/joint_jog`` (sensor_msgs/JointState: names and velocities of any subset of the chain's joints);
-the newest command of any mode wins (velkin_nodes.command_modes). Feedback from
-``joint_states``, or with ``integrate: true`` the node integrates its own commands (a simulated arm) and
-publishes ``joint_states`` itself.
+the newest command of any mode wins (velkin_nodes.command_modes), and of a backlog only the newest is acted on
+(node.newest_command). Feedback from ``joint_states``, or with ``integrate: true`` the node integrates its own
+commands (a simulated arm that reaches each joint_command's position: one period per step) and publishes
+``joint_states`` itself.
 
-Each step (at ``rate``, and at once for each command when ``publish_on_command``) resolves the command with the
+Each step (at once for each command when ``publish_on_command``, at most one per period on average, bursts of
+EVENT_BURST; and at ``rate`` whenever commands do not step it: node.control_timer) resolves the command with the
 core's ``Resolver`` (adaptive damped least squares; velocity and position limits by saturation in the null
 space; task selection) for the control period dt = 1 / rate, and publishes ``~/joint_command``
 (sensor_msgs/JointState: position = current + qdot dt, velocity = qdot), optionally ``~/velocity_command``
@@ -55,8 +57,10 @@ from velkin_msgs_adapters.trajectory import samples_to_joint_trajectory
 
 from .command_modes import CommandModes, JointJog, PoseTarget, Smoother
 from .node.base import VelkinNode
+from .node.control_timer import ControlTimer
 from .node.executable import run_node
 from .node.input_accounting import frame_name
+from .node.newest_command import NewestCommand
 from .node.qos import DEFAULT_QOS
 
 # status -> (diagnostic level, message); "timed_out" (no fresh command: stopped) is the normal idle state.
@@ -69,7 +73,7 @@ STATUSES = {
     "reached": ("OK", "at the target pose, within the tolerances"),
 }
 DEFAULT_INTEGRATE_RANGE = math.pi  # initial positions clipped into the limits
-COMMAND_QOS = 1000  # commands queued for the node: half a second at 2 kHz (a backlog is coalesced, not resolved one by one)
+COMMAND_QOS = 1000  # commands queued for the node: half a second at 2 kHz (a backlog is skipped to its newest)
 EVENT_BURST = 3.0  # commands resolved on receipt: one per control period on average, bursts of 3; more coalesce
 
 
@@ -131,8 +135,6 @@ class TwistResolver(VelkinNode):
         self.status = "waiting"
         self.modes = None
         self._step_stamp = None
-        self._events_this_period = 0
-        self._pending = False
         self._tokens = EVENT_BURST
         self._token_time = time.monotonic()
         self._last_status_pub = -math.inf
@@ -145,11 +147,13 @@ class TwistResolver(VelkinNode):
             self.pub_joint_states = self.create_publisher(JointState, "joint_states", DEFAULT_QOS)
         else:
             self.create_subscription(JointState, "joint_states", self.safe(self.on_joint_state), DEFAULT_QOS)
-        # A deep queue: a command stream at 1-2 kHz must survive a scheduling hiccup of tens of ms without loss.
-        self.create_subscription(TwistStamped, "~/twist_cmd", self.safe(self.on_twist), COMMAND_QOS)
-        self.create_subscription(Twist, "~/twist_cmd_unstamped", self.safe(self.on_twist_unstamped), COMMAND_QOS)
-        self.create_subscription(PoseStamped, "~/pose_cmd", self.safe(self.on_pose), COMMAND_QOS)
-        self.create_subscription(JointState, "~/joint_jog", self.safe(self.on_jog), COMMAND_QOS)
+        # A deep queue: a command stream at 1-2 kHz must survive a scheduling hiccup of tens of ms without loss
+        # (every command is counted); the newest waiting command is the one acted on (node.newest_command).
+        commands = NewestCommand(self, COMMAND_QOS)
+        commands.subscribe(TwistStamped, "~/twist_cmd", self.on_twist, "bad_twist")
+        commands.subscribe(Twist, "~/twist_cmd_unstamped", self.on_twist_unstamped, "bad_twist")
+        commands.subscribe(PoseStamped, "~/pose_cmd", self.on_pose, "bad_pose")
+        commands.subscribe(JointState, "~/joint_jog", self.on_jog, "bad_jog")
         self.timer = None
         self.start_model()
         self._restart_timer()
@@ -265,9 +269,9 @@ class TwistResolver(VelkinNode):
 
     def _restart_timer(self):
         if self.timer is not None:
-            self.destroy_timer(self.timer)
+            self.timer.destroy()
         self.dt = 1.0 / self.p.rate
-        self.timer = self.create_timer(self.dt, self.safe(self.on_timer, "control step"))
+        self.timer = ControlTimer(self, self.dt, self.on_timer)  # quiet while commands step the loop
 
     # ------------------------------------------------------------------ inputs
 
@@ -283,43 +287,43 @@ class TwistResolver(VelkinNode):
             xi, frame = twist_stamped_to_array(msg)
         except VelkinError as e:
             self.drop("bad_twist", str(e))
-            return
-        self._command(xi, frame)
+            return None
+        return self._command(xi, frame)
 
     def on_twist_unstamped(self, msg):
         try:
             xi = twist_to_array(msg)
         except VelkinError as e:
             self.drop("bad_twist", str(e))
-            return
-        self._command(xi, self.p.unstamped_frame)
+            return None
+        return self._command(xi, self.p.unstamped_frame)
 
     def on_pose(self, msg):
         try:
             pose, frame = pose_stamped_to_matrix(msg)
         except VelkinError as e:
             self.drop("bad_pose", str(e))
-            return
+            return None
         frame = self._chain_frame(frame, "pose")
         if frame is None:
-            return
+            return None
         if frame != self.robot.base:
             if self.q is None:
                 self.drop("no_joint_states", f"pose in frame {frame!r} before joint_states: its pose in the base frame is not known")
-                return
+                return None
             pose = fk(self.robot, self.q, frame) @ pose  # where that frame is now: the target stays put from here
-        self._accept(PoseTarget(pose, frame))
+        return self._accept(PoseTarget(pose, frame))
 
     def on_jog(self, msg):
         if self.robot is None:
             self.drop("no_model", "joint jog before the robot model is known")
-            return
+            return None
         try:
             velocity, _ = joint_jog_to_velocities(msg, self.robot.joint_names)
         except VelkinError as e:
             self.drop("bad_jog", str(e))
-            return
-        self._accept(JointJog(velocity))
+            return None
+        return self._accept(JointJog(velocity))
 
     def _chain_frame(self, frame, what):
         """The frame name of a frame_id ("" = the base link), or None (dropped, counted) when it is not on the chain."""
@@ -334,11 +338,10 @@ class TwistResolver(VelkinNode):
 
     def _command(self, xi, frame):
         frame = self._chain_frame(frame, "twist")
-        if frame is not None:
-            self._accept((xi, frame))
+        return None if frame is None else self._accept((xi, frame))
 
     def _accept(self, command):
-        """The newest command of any mode replaces the one before; resolved at once when publish_on_command."""
+        """The newest command of any mode replaces the one before; resolved at once when publish_on_command. True."""
         self.command = command
         self.command_time = time.monotonic()
         self.counters["commands"] += 1
@@ -350,31 +353,26 @@ class TwistResolver(VelkinNode):
             self._token_time = now
             if self._tokens >= 1.0:
                 self._tokens -= 1.0
-                self.step(event=True)
+                self.step()
+                self.timer.stepped()
             else:
-                # A burst (a backlog after a hiccup): the next tick resolves the latest command; stale ones are
-                # superseded instead of each costing a step, so the node catches up instead of falling behind.
-                self._pending = True
+                # Faster than the rate: a later command or the next tick resolves the newest; this one is
+                # superseded instead of costing a step, so the node keeps pace instead of falling behind.
                 self.counters["coalesced"] += 1
+        return True
 
     # ------------------------------------------------------------------ the control step
 
     def on_timer(self):
-        self._step_stamp = None
+        """A period without a command-driven step (ControlTimer): resolve the newest command (or stop) now."""
         if self.resolver is None or self.q is None:
             self._publish_status(time.monotonic())
             return
-        if self._events_this_period and not self._pending:
-            pass  # a command already produced this period's output
-        else:
-            self.step(event=False)
-        self._events_this_period = 0
-        self._pending = False
-        if self.p.integrate:
-            self._integrate()
+        self.step()
 
     def _integrate(self):
-        """The simulated arm: joint_states at q (with the velocity it moves at), then q advances by qdot dt."""
+        """The simulated arm, one period per step: joint_states at q (with the velocity it moves at), then q advances
+        by qdot dt, to the position the joint_command just published names."""
         if self.pub_joint_states.get_subscription_count():  # volatile: with no subscriber nobody would get it
             position, velocity = self._state_views
             position[:] = self.q
@@ -400,7 +398,7 @@ class TwistResolver(VelkinNode):
             return self.command, 1.0 - (age - timeout) / self.p.stop_time, "stopping"
         return None, 0.0, "timed_out"
 
-    def step(self, event):
+    def step(self):
         now = time.monotonic()
         robot = self.robot
         status = None
@@ -432,8 +430,8 @@ class TwistResolver(VelkinNode):
         self.qdot = qdot
         self.status = status
         self._publish(qdot)
-        if event:
-            self._events_this_period += 1
+        if self.p.integrate:
+            self._integrate()
         self._publish_status(now)
 
     def _stamp(self):
