@@ -17,10 +17,10 @@ reference frame and returns its own buffers.
 import numpy as np
 
 from . import chain
+from .conventions import FRAMES
 from .errors import VelkinError
 from .jit import any_layout, specialization
 
-FRAMES = ("base", "tool", "space")
 _FRAME_CODES = {"base": chain.BASE, "tool": chain.TOOL, "space": chain.SPACE}
 _NEXT = np.array([1, 2, 0])
 _FLOAT = np.dtype(np.float64)

@@ -35,13 +35,14 @@ import numpy as np
 
 from .chain import rotate
 from .checks import positive
+from .conventions import RECORDING_LIMIT_MARGIN, RECORDING_SIGMA_THRESHOLD
 from .errors import VelkinError
 from .jit import kernel
 from .recording_streams import Envelope, GapFinder, Peak, Runs
 from .singularity import SingularityAnalyzer
 
-SIGMA_THRESHOLD = 0.05
-LIMIT_MARGIN = 0.05
+SIGMA_THRESHOLD = RECORDING_SIGMA_THRESHOLD
+LIMIT_MARGIN = RECORDING_LIMIT_MARGIN
 SPIKE_FRACTION = 0.25
 GAP_FACTOR = 3.0
 _LAG = 3  # samples held back (and kept as context) around each finalised block

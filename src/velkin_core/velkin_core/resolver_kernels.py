@@ -19,10 +19,10 @@ import math
 import numpy as np
 
 from .chain import BASE, TOOL, all_finite, jacobian_into, reference_pose_into
+from .conventions import STATUSES  # indexed by the status codes below
 from .jit import kernel
 from .linalg import svd_jacobi
 
-STATUSES = ("ok", "damped", "limited", "scaled")  # indexed by the status codes below
 _FEASIBILITY_TOL = 1e-12
 _NULL_NOISE = 1e-12  # null-direction entries below this fraction of its largest are rounding noise
 _EPS = float(np.finfo(float).eps)

@@ -36,12 +36,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chain import cross
+from .conventions import ROWS
 from .errors import VelkinError
 from .jit import kernel
 from .kinematics import jacobian
 from .manipulability import numerical_rank
 
-ROWS = ("vx", "vy", "vz", "wx", "wy", "wz")
 CLASSES = ("wrist", "elbow", "shoulder")
 KINDS = ("boundary", "interior")
 CLASS_THRESHOLD = 0.01

@@ -1,21 +1,33 @@
 """velkin_msgs_adapters: standard ROS 2 messages <-> velkin_core's numpy types, and rosbag2 MCAP bags.
 
 Conversions live in joint_state, geometry, arrays, trajectory, markers, diagnostics and time; bags
-in bag_writer, bag_reader and joint_state_fast. The most used names are re-exported here.
+in bag_writer, bag_reader and joint_state_fast. The most used names are re-exported here; they load on first
+use (PEP 562), so that importing one light module (bag_metadata, say) loads neither rclpy nor numba.
 """
 
-from .bag_errors import BagError
-from .bag_reader import BagReader, TopicInfo, iter_joint_state_chunks, read_joint_states
-from .bag_writer import BagWriter
-from .joint_state import arrays_to_joint_state, joint_state_to_arrays
+import importlib
 
-__all__ = [
-    "BagError",
-    "BagReader",
-    "BagWriter",
-    "TopicInfo",
-    "arrays_to_joint_state",
-    "iter_joint_state_chunks",
-    "joint_state_to_arrays",
-    "read_joint_states",
-]
+_MODULES = {
+    "BagError": "bag_errors",
+    "BagReader": "bag_reader",
+    "TopicInfo": "bag_reader",
+    "iter_joint_state_chunks": "bag_reader",
+    "read_joint_states": "bag_reader",
+    "BagWriter": "bag_writer",
+    "arrays_to_joint_state": "joint_state",
+    "joint_state_to_arrays": "joint_state",
+}
+
+__all__ = sorted(_MODULES)  # noqa: F822 (defined lazily by __getattr__)
+
+
+def __getattr__(name):
+    if name not in _MODULES:
+        raise AttributeError(f"module 'velkin_msgs_adapters' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_MODULES[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(list(globals()) + list(_MODULES))

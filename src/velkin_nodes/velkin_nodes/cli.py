@@ -1,17 +1,25 @@
 """The `velkin` command line: velocity kinematics of robot arms from the shell.
 
-Each subcommand lives in velkin_nodes.commands.<name> with add_parser(subparsers) and run(args).
+Each subcommand lives in velkin_nodes.commands.<name> with add_parser(subparsers) and run(args). A command module
+imports only what its options need; run() imports the implementation, so `velkin CMD --help` loads no numpy, numba or
+rclpy, and a run loads what that command uses (its kernels from numba's cache as they are first called). A run parses
+with the parser of its own command only (``build_parser(command)``).
 Errors in the input (VelkinError) print one line on stderr and exit with status 2.
 """
 
 import argparse
+import gc
 import importlib
 import re
 import sys
 
 from velkin_core.errors import VelkinError
 
-COMMANDS = ("jacobian", "resolve", "torque", "trajectory", "analyze", "teleop", "demo", "bag")
+COMMANDS = ("jacobian", "fk", "resolve", "torque", "trajectory", "analyze", "teleop", "demo", "bag")
+
+# Commands that compute one answer and end: start-up (numba and the kernels it loads) is most of their time, and
+# they make almost no garbage, so the cyclic collector stays off while they run (see main).
+ONE_SHOT = frozenset({"jacobian", "fk", "resolve", "torque", "trajectory"})
 
 _NEGATIVE_VALUE = re.compile(r"^-[\d.]")
 
@@ -27,7 +35,13 @@ def join_negative_values(argv):
     return out
 
 
-def build_parser():
+def command_of(argv):
+    """The subcommand ``argv`` names (its first argument), or None (no command, an option such as --help, a typo)."""
+    return argv[0] if argv and argv[0] in COMMANDS else None
+
+
+def build_parser(command=None):
+    """The parser of `velkin`: with every subcommand, or with ``command``'s alone (what a run of it needs)."""
     parser = argparse.ArgumentParser(
         prog="velkin",
         description="Velocity kinematics of robot arms: Jacobians, singularities, resolved rates, statics, trajectories.",
@@ -36,19 +50,36 @@ def build_parser():
         "a .urdf file or a DH .yaml file (schema in the README).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if command is None else (command,):
         importlib.import_module(f"velkin_nodes.commands.{name}").add_parser(sub)
     return parser
 
 
 def main(argv=None):
-    argv = join_negative_values(sys.argv[1:] if argv is None else list(argv))
-    args = build_parser().parse_args(argv)
+    """Run `velkin ARGV` (default: this program's arguments); the exit status.
+
+    Start-up imports many long-lived objects (numba's) and makes little garbage, so the cyclic collector is off until
+    the command runs, and for the one-shot commands until they end (the collector's state is restored on return).
+    When ``argv`` is None the process ends after this call: its objects are frozen (gc.freeze), not collected once more
+    on the way out.
+    """
+    program, collecting = argv is None, gc.isenabled()
+    gc.disable()
     try:
-        return args.run(args) or 0
-    except VelkinError as e:
-        print(f"velkin {args.command}: error: {e}", file=sys.stderr)
-        return 2
+        argv = join_negative_values(sys.argv[1:] if program else list(argv))
+        args = build_parser(command_of(argv)).parse_args(argv)
+        if collecting and args.command not in ONE_SHOT:
+            gc.enable()
+        try:
+            return args.run(args) or 0
+        except VelkinError as e:
+            print(f"velkin {args.command}: error: {e}", file=sys.stderr)
+            return 2
+    finally:
+        if program:
+            gc.freeze()
+        if collecting:
+            gc.enable()
 
 
 if __name__ == "__main__":

@@ -8,12 +8,9 @@ velkin_nodes.analysis.
 
 import sys
 
-from velkin_core.recording import LIMIT_MARGIN, SIGMA_THRESHOLD
+from velkin_core.conventions import RECORDING_LIMIT_MARGIN, RECORDING_SIGMA_THRESHOLD
 
-from ..analysis.bag import BagOptions
-from ..analysis.bag_paths import expand_bag_arguments
-from ..analysis.single import run_single
-from .common import add_robot_options, robot_from_args
+from .options import add_robot_options
 
 
 def add_parser(sub):
@@ -52,14 +49,14 @@ def add_parser(sub):
     p.add_argument(
         "--sigma-threshold",
         type=float,
-        default=SIGMA_THRESHOLD,
+        default=RECORDING_SIGMA_THRESHOLD,
         metavar="S",
         help="near-singular when the smallest singular value of J is below S (default: %(default)s)",
     )
     p.add_argument(
         "--limit-margin",
         type=float,
-        default=LIMIT_MARGIN,
+        default=RECORDING_LIMIT_MARGIN,
         metavar="F",
         help="limit approach: within F x range of a position limit or above (1 - F) x the velocity limit (default: %(default)s)",
     )
@@ -89,7 +86,13 @@ def add_parser(sub):
 
 
 def run(args):
-    """One bag: analysed in this process (run_single); several: one fleet job on Dask (run_fleet). The exit status."""
+    """One bag: analysed in this process (run_single); several: one fleet job on Dask (run_fleet). The exit status.
+    The analysis is imported here, not with the options: `velkin analyze --help` loads none of it."""
+    from ..analysis.bag import BagOptions
+    from ..analysis.bag_paths import expand_bag_arguments
+    from ..analysis.single import run_single
+    from .common import robot_from_args
+
     paths = expand_bag_arguments(args.bags)
     robot = robot_from_args(args) if args.robot else None
     options = BagOptions.from_args(args)

@@ -5,7 +5,8 @@ per topic its type, count, serialization format and offered QoS), or one JSON ob
 bag directory with or without metadata.yaml, or a single .mcap, from any writer. ``reindex``
 rebuilds metadata.yaml from the .mcap files, as ``ros2 bag reindex`` does, after rewriting each
 file without a usable summary (a SIGKILLed recording, a truncated copy) into a complete one that
-keeps every complete message (velkin_msgs_adapters.bag_reindex).
+keeps every complete message (velkin_msgs_adapters.bag_reindex). The reader and the reindexer are imported by
+the functions that use them, so that `velkin bag --help` loads neither.
 """
 
 import os
@@ -17,11 +18,8 @@ import yaml
 
 from velkin_core.errors import VelkinError
 from velkin_msgs_adapters import bag_metadata
-from velkin_msgs_adapters.bag_reader import BagReader
-from velkin_msgs_adapters.bag_reindex import BACKUP_SUFFIX, reindex
+from velkin_msgs_adapters.bag_metadata import BACKUP_SUFFIX
 from velkin_msgs_adapters.time import NS_PER_S
-
-from ..json_output import print_json
 
 
 def add_parser(sub):
@@ -93,6 +91,8 @@ def _qos_list(channel):
 
 def bag_info(path):
     """The information `velkin bag info` prints, as a plain dict."""
+    from velkin_msgs_adapters.bag_reader import BagReader
+
     with BagReader(path) as reader:
         files, topics = [], {}
         for f in reader.files:
@@ -133,6 +133,8 @@ def _qos_text(profiles):
 
 
 def run_info(args):
+    from ..json_output import print_json
+
     info = bag_info(args.bag)
     if args.json:
         print_json(info)
@@ -185,6 +187,10 @@ class _Progress:
 
 
 def run_reindex(args):
+    from velkin_msgs_adapters.bag_reindex import reindex
+
+    from ..json_output import print_json
+
     progress = _Progress(not args.quiet)
     try:
         results = reindex(args.bag, compression=args.compression, progress=progress)

@@ -1,26 +1,9 @@
-"""Options and parsing shared by the subcommands."""
+"""Parsing and printing shared by the subcommands' run functions (their shared options: velkin_nodes.commands.options)."""
 
 import numpy as np
 
 from velkin_core.errors import VelkinError
 from velkin_core.loader import load_robot
-
-
-def add_robot_options(p, required=True, otherwise=""):
-    """--robot SPEC [--base LINK] [--tip LINK]; ``otherwise``: what the help says happens without --robot."""
-    p.add_argument(
-        "--robot",
-        required=required,
-        metavar="SPEC",
-        help="built-in name (e.g. ur5e, panda, planar2r), a .urdf file or a DH .yaml file" + otherwise,
-    )
-    p.add_argument("--base", metavar="LINK", help="first link of the chain (default: the model's base / URDF root)")
-    p.add_argument("--tip", metavar="LINK", help="last link of the chain (default: the model's tool / the URDF's single leaf)")
-
-
-def add_q_option(p):
-    """--q Q: the configuration, in chain order."""
-    p.add_argument("--q", required=True, metavar="Q", help="comma-separated joint values in chain order (rad, m), e.g. -0.5,1.2,0.3")
 
 
 def robot_from_args(args):

@@ -1,14 +1,12 @@
-"""velkin jacobian: the Jacobian, tool pose and conditioning of an arm at one configuration."""
+"""velkin jacobian: the Jacobian, tool pose and conditioning of an arm at one configuration.
 
-import numpy as np
+The options import nothing heavy (so `--help` is quick); what a run needs, the kinematics and the singularity
+analysis, is imported by the functions that use it, and only their kernels load.
+"""
 
-from velkin_core.kinematics import FRAMES, jacobian
-from velkin_core.singularity import SingularityAnalyzer, metrics_from_singular_values, rank_tolerance
+from velkin_core.conventions import FRAMES, ROWS
 
-from ..json_output import print_json
-from .common import add_q_option, add_robot_options, format_matrix, parse_q, robot_from_args
-
-ROWS = ("vx", "vy", "vz", "wx", "wy", "wz")
+from .options import add_q_option, add_robot_options
 
 
 def add_parser(sub):
@@ -39,12 +37,18 @@ def conditioning(J):
     Manipulability is Yoshikawa's sqrt(det(J J^T)) = prod(sigma_i) (Yoshikawa 1985; Lynch & Park sec. 5.4, mu_3); for arms
     with fewer joints than 6 it is the same product over their n singular values, sqrt(det(J^T J)).
     """
+    import numpy as np
+
+    from velkin_core.singularity import metrics_from_singular_values, rank_tolerance
+
     s = np.linalg.svd(J, compute_uv=False)
     return metrics_from_singular_values(s, s.size, rank_tolerance(s, J.shape))
 
 
 def singularity(robot, q):
     """The 'singularity' object: task rows, their rank and s_r, and near a singularity its kind and classes."""
+    from velkin_core.singularity import SingularityAnalyzer
+
     a = SingularityAnalyzer(robot).analyze(q)
     return {
         "task": list(a.task),
@@ -57,6 +61,11 @@ def singularity(robot, q):
 
 
 def run(args):
+    from velkin_core.kinematics import jacobian
+
+    from ..json_output import print_json
+    from .common import format_matrix, parse_q, robot_from_args
+
     robot = robot_from_args(args)
     q = parse_q(args.q, robot)
     J, pose = jacobian(robot, q, frame=args.frame, with_pose=True)

@@ -1,11 +1,9 @@
 """velkin resolve: the joint velocities that produce a tool twist at one configuration (velkin_core.resolver)."""
 
+from velkin_core.conventions import ROWS, STATUSES
 from velkin_core.errors import VelkinError
-from velkin_core.resolver import STATUSES, Resolver
-from velkin_core.singularity import ROWS
 
-from ..json_output import print_json
-from .common import add_q_option, add_robot_options, parse_q, parse_vector, robot_from_args
+from .options import add_q_option, add_robot_options
 
 
 def add_parser(sub):
@@ -44,6 +42,8 @@ def add_parser(sub):
 
 def parse_damping(text):
     """'auto' | 'none' | a number >= 0 -> the Resolver's damping argument."""
+    from .common import parse_vector
+
     if text in ("auto", "none"):
         return text
     value = parse_vector(text, "--damping", 1)[0]
@@ -53,6 +53,12 @@ def parse_damping(text):
 
 
 def run(args):
+    """The resolver (and its kernels) is imported here: `--help` does not load it."""
+    from velkin_core.resolver import Resolver
+
+    from ..json_output import print_json
+    from .common import parse_q, parse_vector, robot_from_args
+
     robot = robot_from_args(args)
     q = parse_q(args.q, robot)
     twist = parse_vector(args.twist, "--twist", 6)

@@ -1,10 +1,6 @@
 """velkin torque: joint torques tau = J^T F for a tool wrench, plus gravity compensation g(q)."""
 
-from velkin_core.dynamics import gravity_torques
-from velkin_core.statics import joint_torques
-
-from ..json_output import print_json
-from .common import add_q_option, add_robot_options, format_matrix, parse_q, parse_vector, robot_from_args
+from .options import add_q_option, add_robot_options
 
 
 def add_parser(sub):
@@ -32,12 +28,21 @@ def add_parser(sub):
 
 
 def run(args):
+    """The statics and, with --gravity only, the dynamics are imported here: `--help` loads neither."""
+    from velkin_core.statics import joint_torques
+
+    from ..json_output import print_json
+    from .common import format_matrix, parse_q, parse_vector, robot_from_args
+
     robot = robot_from_args(args)
     q = parse_q(args.q, robot)
     wrench = parse_vector(args.wrench, "--wrench", 6)
     effort = joint_torques(robot, q, wrench, frame=args.frame)
-    gravity = gravity_torques(robot, q) if args.gravity else None
-    if gravity is not None:
+    gravity = None
+    if args.gravity:
+        from velkin_core.dynamics import gravity_torques
+
+        gravity = gravity_torques(robot, q)
         effort = effort + gravity
     if args.json:
         print_json(

@@ -1,15 +1,10 @@
 """velkin trajectory: a synchronised joint-space trajectory sampled at a fixed step, in the user's units."""
 
-import numpy as np
-
 from velkin_core.errors import VelkinError
-from velkin_core.jerk_limited import jerk_limited
-from velkin_core.trajectory import cubic, lspb, quintic
 
-from ..json_output import print_json
-from .common import add_robot_options, parse_vector, robot_from_args
+from .options import add_robot_options
 
-PROFILES = {"cubic": cubic, "quintic": quintic, "lspb": lspb, "jerk_limited": jerk_limited}
+PROFILES = ("cubic", "quintic", "lspb", "jerk_limited")  # functions of velkin_core.trajectory, and jerk_limited's
 
 
 def add_parser(sub):
@@ -30,7 +25,7 @@ def add_parser(sub):
     p.add_argument("--q0", required=True, metavar="Q", help="start, comma-separated (deg; m for prismatic joints)")
     p.add_argument("--qf", required=True, metavar="Q", help="goal, comma-separated, as many values as --q0")
     p.add_argument("--duration", type=float, metavar="T", help="duration in s (default: from the limits)")
-    p.add_argument("--profile", choices=tuple(PROFILES), default="cubic",
+    p.add_argument("--profile", choices=PROFILES, default="cubic",
                    help="cubic, quintic, lspb or jerk_limited (default: cubic)")
     p.add_argument("--dt", type=float, default=0.01, metavar="DT", help="sample step in s (default: 0.01)")
     p.add_argument("--max-velocity", metavar="V", help="velocity limit, one value or one per joint (deg/s)")
@@ -40,7 +35,22 @@ def add_parser(sub):
     p.set_defaults(run=run)
 
 
+def _profile(name):
+    """The velkin_core function that makes a --profile trajectory; ruckig (jerk_limited) is imported only for its own."""
+    if name == "jerk_limited":
+        from velkin_core.jerk_limited import jerk_limited
+
+        return jerk_limited
+    from velkin_core import trajectory
+
+    return getattr(trajectory, name)
+
+
 def _limit_option(text, field, n):
+    import numpy as np
+
+    from .common import parse_vector
+
     if text is None:
         return np.full(n, np.inf)
     values = parse_vector(text, field)
@@ -52,6 +62,11 @@ def _limit_option(text, field, n):
 
 
 def run(args):
+    import numpy as np
+
+    from ..json_output import print_json
+    from .common import parse_vector, robot_from_args
+
     q0 = parse_vector(args.q0, "--q0")
     qf = parse_vector(args.qf, "--qf", q0.size)
     n, names = q0.size, None
@@ -74,7 +89,7 @@ def run(args):
     elif args.duration is None and np.all(np.isinf(velocity)) and np.all(np.isinf(acceleration)):
         raise VelkinError("--duration: required unless --robot (with velocity limits), --max-velocity or --max-acceleration give limits")
     labels = names or [f"q{k + 1}" for k in range(n)]
-    traj = PROFILES[args.profile](q0, qf, args.duration, joint_names=labels, **limits)
+    traj = _profile(args.profile)(q0, qf, args.duration, joint_names=labels, **limits)
     t, q, qd, qdd = traj.sample(args.dt)
     if args.json:
         out = {"profile": args.profile, "duration": traj.duration}
