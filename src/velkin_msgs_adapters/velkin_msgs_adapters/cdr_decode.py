@@ -12,7 +12,6 @@ import os
 import struct
 
 import numpy as np
-from rclpy.serialization import deserialize_message
 from rosidl_parser import definition as idl
 
 from .cdr_types import (
@@ -219,6 +218,8 @@ def _struct_reader(cls):
 
 
 def _rclpy_decode(data, cls):
+    from rclpy.serialization import deserialize_message  # imported on the first fallback: the covered types need no rclpy
+
     try:
         return deserialize_message(bytes(data), cls)
     except Exception as e:  # rclpy raises RMWError (a RuntimeError) or TypeError on bad input

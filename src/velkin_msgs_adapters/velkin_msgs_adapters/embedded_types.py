@@ -4,11 +4,9 @@ An MCAP channel's ``ros2msg`` schema carries the ``.msg`` text of its type follo
 every type it uses (each after a line of ``=`` and ``MSG: pkg/Type``). rosbags' type system parses
 that text (rosbags.typesys.get_types_from_msg) into a typestore of its own, one per schema, so that
 files defining a type differently never clash, and its CDR deserializer decodes the messages into
-rosbags' message dataclasses (fields named as in the ``.msg``).
+rosbags' message dataclasses (fields named as in the ``.msg``). rosbags is imported by the first such schema.
 """
 
-from rosbags.serde import SerdeError
-from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from velkin_core.errors import VelkinError
 
 from .cdr_types import CdrError
@@ -19,6 +17,9 @@ def schema_decoder(type_name, definition):
 
     A definition that does not parse raises VelkinError; bytes that do not parse raise CdrError.
     """
+    from rosbags.serde import SerdeError
+    from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
+
     try:
         store = get_typestore(Stores.EMPTY)
         store.register(get_types_from_msg(definition, type_name))
