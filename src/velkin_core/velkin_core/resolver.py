@@ -50,6 +50,7 @@ import numba
 import numpy as np
 
 from .checks import finite_vector, positive, rigid_transform
+from .conventions import DAMPING_EPSILON, DAMPING_LAMBDA_MAX
 from .errors import VelkinError
 from .jdot import jacobian_dot
 from .jit import any_layout, specialization
@@ -100,8 +101,6 @@ __all__ = [
     "joint_scale_range", "max_task_scale_into", "resolve_step", "task_scaling_factor", "velocity_bounds_into",
 ]
 
-DAMPING_EPSILON = 0.05
-DAMPING_LAMBDA_MAX = 0.05
 CLIK_GAIN = 10.0
 _FLOAT = np.dtype(np.float64)
 

@@ -12,11 +12,10 @@ tau^T q_dot = F^T (J q_dot) for every q_dot.
 import numpy as np
 
 from .checks import finite_vector
+from .conventions import DAMPING_EPSILON, DAMPING_LAMBDA_MAX
 from .errors import VelkinError
 from .kinematics import FRAMES, fk, frame_code, frames_buffer, jacobian, reference_target
 from .manipulability import force_ellipsoid, manipulability, rank_tolerance
-from .resolver import DAMPING_EPSILON, DAMPING_LAMBDA_MAX, damped_gains
-from .resolver_kernels import adaptive_damping
 from .rigid_body import joint_torques_batch, joint_torques_into
 from .se3 import inv_transform, rotate_twist, se3_exp, wrench_transform
 
@@ -55,7 +54,10 @@ def tip_wrench(robot, q, tau, frame="base", damping="auto", epsilon=DAMPING_EPSI
     arm cannot feel get 0). ``damping``: 'auto' (the resolver's adaptive rule, lambda > 0 only while
     s_min < epsilon, s_min the min(6, n)-th singular value), 'none', or a fixed lambda >= 0.
     Use tau - g(q) (``dynamics.gravity_torques``) for measured torques of an arm under gravity.
+    The resolver is imported here, not with this module: joint_torques alone does not load it.
     """
+    from .resolver import adaptive_damping, damped_gains
+
     _check_frame(frame)
     J = jacobian(robot, q, frame=frame)
     if J.ndim != 2:
