@@ -1,10 +1,14 @@
 # velkin: `make demo`, `make test`. Everything runs from the project's own .venv.
+# make setup (and make demo) install what velkin runs on, requirements.txt; make test and make bench add the pins
+# of the tests and the benchmarks, requirements-test.txt (pytest, hypothesis, the Pinocchio oracle, colcon, ...).
 
 VENV := .venv
 PYTHON := $(VENV)/bin/python
 PACKAGES := velkin_core velkin_msgs_adapters velkin_nodes
 # Re-run the install when the pins or any package's metadata change.
 SETUP_STAMP := $(VENV)/.velkin-setup-stamp
+# Install the tests' and the benchmarks' pins when they (or the runtime pins) change.
+TEST_STAMP := $(VENV)/.velkin-test-stamp
 # Compile and cache the core's kernels again whenever its sources change.
 KERNELS_STAMP := $(VENV)/.velkin-kernels-stamp
 SETUP_INPUTS := requirements.txt \
@@ -15,7 +19,7 @@ export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 
-.PHONY: setup test demo bench clean
+.PHONY: setup test-setup test demo bench clean
 
 setup: $(KERNELS_STAMP)
 
@@ -33,7 +37,14 @@ $(KERNELS_STAMP): $(SETUP_STAMP) $(wildcard src/velkin_core/velkin_core/*.py)
 	$(PYTHON) -m velkin_core.warmup
 	touch $@
 
-test: setup
+# Both files in one pip call, so that pip checks the test pins against the runtime ones (installed: no-ops).
+$(TEST_STAMP): requirements-test.txt $(SETUP_STAMP)
+	$(PYTHON) -m pip install -r requirements.txt -r requirements-test.txt
+	touch $@
+
+test-setup: setup $(TEST_STAMP)
+
+test: test-setup
 	$(PYTHON) -m pytest
 
 # The main job: every node on a simulated UR5e, recorded to bags/demo/, then the analysis of that bag.
@@ -41,7 +52,7 @@ demo: setup
 	$(VENV)/bin/velkin demo
 	$(VENV)/bin/velkin analyze bags/demo --robot ur5e --joint-topic /joint_states --wrench-topic /wrench_to_torque/wrench --out bags/demo_report
 
-bench: setup
+bench: test-setup
 	set -e; for b in $(sort $(wildcard benchmarks/bench_*.py)); do \
 		echo "== $$b"; $(PYTHON) $$b; \
 	done
