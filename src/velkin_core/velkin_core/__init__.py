@@ -5,7 +5,7 @@ singularity_classes, linalg, resolver, resolver_kernels, statics, dynamics, traj
 poe, propagation, analytic, jdot, recording, se3) holds more, one small function per formula.
 """
 
-import importlib
+from . import lazy
 
 # Each entry point and the module that defines it. They load on first use (PEP 562), so that importing
 # one light module (velkin_core.errors, say) does not load numba and every kernel.
@@ -39,17 +39,7 @@ _MODULES = {
 }
 
 
-def __getattr__(name):
-    if name not in _MODULES:
-        raise AttributeError(f"module 'velkin_core' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_MODULES[name]}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(list(globals()) + list(_MODULES))
-
+__getattr__, __dir__ = lazy.exports(__name__, _MODULES)
 
 __all__ = [  # noqa: F822 (defined lazily by __getattr__)
     "VelkinError",

@@ -5,7 +5,7 @@ in bag_writer, bag_reader and joint_state_fast. The most used names are re-expor
 use (PEP 562), so that importing one light module (bag_metadata, say) loads neither rclpy nor numba.
 """
 
-import importlib
+from velkin_core import lazy
 
 _MODULES = {
     "BagError": "bag_errors",
@@ -19,15 +19,4 @@ _MODULES = {
 }
 
 __all__ = sorted(_MODULES)  # noqa: F822 (defined lazily by __getattr__)
-
-
-def __getattr__(name):
-    if name not in _MODULES:
-        raise AttributeError(f"module 'velkin_msgs_adapters' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_MODULES[name]}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(list(globals()) + list(_MODULES))
+__getattr__, __dir__ = lazy.exports(__name__, _MODULES)
