@@ -23,23 +23,26 @@ export ROS_DOMAIN_ID ?= 42
 
 setup: $(KERNELS_STAMP)
 
+# --no-compile: pip would byte-compile all 70 MB of the packages' Python (~20 s of CPU); Python compiles the modules
+# a program imports, once, as it first imports them.
 # Editable installs as PEP 660 wheels put the console scripts in .venv/bin. Without
 # --use-pep517 pip would run `setup.py develop`, which obeys setup.cfg's ROS-layout
 # script_dir and hides them in .venv/lib/<pkg>/.
 
 $(SETUP_STAMP): $(SETUP_INPUTS)
 	test -x $(PYTHON) || python3 -m venv $(VENV)
-	$(PYTHON) -m pip install -r requirements.txt
+	$(PYTHON) -m pip install --no-compile -r requirements.txt
 	$(PYTHON) -m pip install --use-pep517 --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
 	touch $@
 
+# One warm-up process per core: a cold cache compiles in about 1/cores of the time (velkin_core/warmup.py).
 $(KERNELS_STAMP): $(SETUP_STAMP) $(wildcard src/velkin_core/velkin_core/*.py)
-	$(PYTHON) -m velkin_core.warmup
+	$(PYTHON) -m velkin_core.warmup --jobs $(shell nproc 2>/dev/null || echo 1)
 	touch $@
 
 # Both files in one pip call, so that pip checks the test pins against the runtime ones (installed: no-ops).
 $(TEST_STAMP): requirements-test.txt $(SETUP_STAMP)
-	$(PYTHON) -m pip install -r requirements.txt -r requirements-test.txt
+	$(PYTHON) -m pip install --no-compile -r requirements.txt -r requirements-test.txt
 	touch $@
 
 test-setup: setup $(TEST_STAMP)

@@ -3,8 +3,15 @@
 ``make setup`` runs ``python -m velkin_core.warmup`` so that no user meets a compiling kernel, and
 the nodes call ``warm_up(robot)`` before they create their subscriptions. Kernels are compiled per
 argument types, not per robot, so warming up on one built-in robot serves every robot.
+
+``python -m velkin_core.warmup --jobs N`` compiles the parts in N processes at once (a cold cache on N cores in a
+fraction of the time). numba rewrites a kernel's cache index without a lock, so an overload that two processes save
+at the same moment can drop out of the index: a last pass in a fresh process (this one) loads every part and compiles
+whatever is missing, so the cache ends complete either way.
 """
 
+import argparse
+import subprocess
 import sys
 import time
 
@@ -93,9 +100,31 @@ PARTS = {"kinematics": _warm_kinematics, "dynamics": _warm_dynamics, "singularit
          "smoothing": _warm_smoothing}
 
 
-def main():
-    """``python -m velkin_core.warmup``: warm the kernel cache and say how long it took."""
-    print(f"velkin_core: kernels compiled and cached in {warm_up():.1f} s", file=sys.stderr)
+#: The parts in the order the processes of ``--jobs`` take them, the slowest to compile first.
+_BY_COST = ("resolver", "dynamics", "singularity", "kinematics", "smoothing")
+
+
+def main(argv=None):
+    """``python -m velkin_core.warmup [--jobs N]``: warm the kernel cache and say how long it took."""
+    ap = argparse.ArgumentParser(prog="python -m velkin_core.warmup", description=main.__doc__)
+    ap.add_argument("--jobs", type=int, default=1, help="processes that compile the parts at once (default: 1)")
+    ap.add_argument("--parts", help="comma-separated names of PARTS to warm (default: all)")
+    args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f"--jobs: expected a number >= 1, got {args.jobs}")
+    start = time.perf_counter()
+    if args.jobs > 1:
+        groups = [",".join(_BY_COST[k :: args.jobs]) for k in range(min(args.jobs, len(_BY_COST)))]
+        workers = [subprocess.Popen([sys.executable, "-m", "velkin_core.warmup", "--parts", g]) for g in groups]
+        if any(w.wait() != 0 for w in workers):
+            sys.exit("velkin_core: a warm-up process failed")
+    from .jit import compilations
+
+    parts = None if args.parts is None else args.parts.split(",")
+    warm_up(parts=parts)
+    what = "" if parts is None else f" ({args.parts})"
+    late = f"; {args.jobs} processes, then {compilations()} compiled by the last pass" if args.jobs > 1 else ""
+    print(f"velkin_core: kernels{what} compiled and cached in {time.perf_counter() - start:.1f} s{late}", file=sys.stderr)
 
 
 if __name__ == "__main__":
