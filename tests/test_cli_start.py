@@ -100,3 +100,19 @@ def test_help_returns_with_the_collector_enabled(capsys):
         main(["jacobian", "--help"])
     assert gc.isenabled()
     assert "--robot" in capsys.readouterr().out
+
+
+def program(*argv):
+    """`velkin ARGV` as its own process (python -m velkin_nodes.cli): (exit status, stdout, stderr)."""
+    done = subprocess.run([sys.executable, "-m", "velkin_nodes.cli", *argv], capture_output=True, text=True, timeout=600)
+    return done.returncode, done.stdout, done.stderr
+
+
+def test_a_one_shot_program_leaves_with_its_whole_output_and_its_status():
+    status, out, err = program("trajectory", "--q0", "0,10", "--qf", "90,-30", "--max-velocity", "100",
+                               "--max-acceleration", "200", "--max-jerk", "900", "--profile", "jerk_limited", "--json")
+    assert status == 0 and err == ""  # ruckig's planner too goes without a word
+    doc = json.loads(out)
+    assert doc["positions"][-1] == pytest.approx([90.0, -30.0], abs=1e-6)
+    status, out, err = program("jacobian", "--robot", "ur5e", "--q", "1,2")
+    assert status == 2 and out == "" and err.startswith("velkin jacobian: error: --q: expected 6 values")

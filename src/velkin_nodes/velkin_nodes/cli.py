@@ -10,6 +10,7 @@ Errors in the input (VelkinError) print one line on stderr and exit with status 
 import argparse
 import gc
 import importlib
+import os
 import re
 import sys
 
@@ -17,8 +18,8 @@ from velkin_core.errors import VelkinError
 
 COMMANDS = ("jacobian", "fk", "resolve", "torque", "trajectory", "analyze", "teleop", "demo", "bag")
 
-# Commands that compute one answer and end: start-up (numba and the kernels it loads) is most of their time, and
-# they make almost no garbage, so the cyclic collector stays off while they run (see main).
+# Commands that compute one answer, print it and end: start-up (numba and the kernels it loads) is most of their time,
+# they make almost no garbage (the cyclic collector stays off while they run) and they leave without a teardown (main).
 ONE_SHOT = frozenset({"jacobian", "fk", "resolve", "torque", "trajectory"})
 
 _NEGATIVE_VALUE = re.compile(r"^-[\d.]")
@@ -60,8 +61,7 @@ def main(argv=None):
 
     Start-up imports many long-lived objects (numba's) and makes little garbage, so the cyclic collector is off until
     the command runs, and for the one-shot commands until they end (the collector's state is restored on return).
-    When ``argv`` is None the process ends after this call: its objects are frozen (gc.freeze), not collected once more
-    on the way out.
+    When ``argv`` is None the process ends after this call, and a one-shot command ends it here (``leave``).
     """
     program, collecting = argv is None, gc.isenabled()
     gc.disable()
@@ -71,15 +71,28 @@ def main(argv=None):
         if collecting and args.command not in ONE_SHOT:
             gc.enable()
         try:
-            return args.run(args) or 0
+            status = args.run(args) or 0
         except VelkinError as e:
             print(f"velkin {args.command}: error: {e}", file=sys.stderr)
-            return 2
+            status = 2
     finally:
-        if program:
-            gc.freeze()
         if collecting:
             gc.enable()
+    if program and args.command in ONE_SHOT:
+        leave(status)
+    return status
+
+
+def leave(status):
+    """End this process now with ``status``, its output flushed, without the interpreter's teardown: freeing numba's
+    hundreds of thousands of objects one by one costs a one-shot command about 0.3 s of CPU, and such a command has
+    nothing else to close (it writes stdout and stderr only)."""
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except OSError:  # e.g. stdout closed by the reader (| head): Python's own exit reports that as status 120
+        status = status or 120
+    os._exit(status)
 
 
 if __name__ == "__main__":
