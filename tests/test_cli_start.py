@@ -116,3 +116,10 @@ def test_a_one_shot_program_leaves_with_its_whole_output_and_its_status():
     assert doc["positions"][-1] == pytest.approx([90.0, -30.0], abs=1e-6)
     status, out, err = program("jacobian", "--robot", "ur5e", "--q", "1,2")
     assert status == 2 and out == "" and err.startswith("velkin jacobian: error: --q: expected 6 values")
+
+
+def test_the_reindex_help_names_the_backup_file_reindex_keeps():
+    from velkin_msgs_adapters.bag_reindex import BACKUP_SUFFIX
+
+    status, out, _ = loaded_by("bag", "reindex", "--help")
+    assert status == 0 and f"FILE{BACKUP_SUFFIX}" in out.replace("\n", " ").replace("  ", " ")

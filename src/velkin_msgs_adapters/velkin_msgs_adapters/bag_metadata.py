@@ -19,7 +19,6 @@ ROS_DISTRO = "jazzy"
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when PyYAML has it: ~10x faster
 STORAGE_IDENTIFIER = "mcap"
 FILE_NAME = "metadata.yaml"
-BACKUP_SUFFIX = ".orig"  # a storage file that `velkin bag reindex` rewrote, as it was (bag_reindex)
 
 
 @dataclass

@@ -15,11 +15,11 @@ import yaml
 
 from . import bag_metadata
 from .bag_errors import BagError
-from .bag_metadata import BACKUP_SUFFIX
 from .bag_writer import StorageFile
 from .mcap_file_reader import McapFile
 from .mcap_records import MESSAGE_FIELDS
 
+BACKUP_SUFFIX = ".orig"
 _CHUNK_SIZE = 1 << 20
 
 

@@ -5,8 +5,8 @@ per topic its type, count, serialization format and offered QoS), or one JSON ob
 bag directory with or without metadata.yaml, or a single .mcap, from any writer. ``reindex``
 rebuilds metadata.yaml from the .mcap files, as ``ros2 bag reindex`` does, after rewriting each
 file without a usable summary (a SIGKILLed recording, a truncated copy) into a complete one that
-keeps every complete message (velkin_msgs_adapters.bag_reindex). The reader and the reindexer are imported by
-the functions that use them, so that `velkin bag --help` loads neither.
+keeps every complete message (velkin_msgs_adapters.bag_reindex). The bag modules (and PyYAML) are imported by the
+functions that use them, so that `velkin bag --help` and `velkin --help` load none of them.
 """
 
 import os
@@ -14,12 +14,7 @@ import sys
 import time
 from datetime import datetime, timezone
 
-import yaml
-
 from velkin_core.errors import VelkinError
-from velkin_msgs_adapters import bag_metadata
-from velkin_msgs_adapters.bag_metadata import BACKUP_SUFFIX
-from velkin_msgs_adapters.time import NS_PER_S
 
 
 def add_parser(sub):
@@ -48,9 +43,9 @@ def add_parser(sub):
         "reindex",
         help="rebuild metadata.yaml; rewrite truncated files (e.g. after SIGKILL) into valid ones",
         description="Rebuild BAG/metadata.yaml from the .mcap files in the directory, as `ros2 bag reindex` does. "
-        f"First, every file without a usable summary (a killed recording, a truncated copy) is rewritten into a "
-        f"complete file holding every complete message (schemas, channels, QoS, times kept); the original is "
-        f"kept as FILE{BACKUP_SUFFIX}. Complete files are not changed. Afterwards rosbag2, rosbags and mcap "
+        "First, every file without a usable summary (a killed recording, a truncated copy) is rewritten into a "
+        "complete file holding every complete message (schemas, channels, QoS, times kept); the original is "
+        "kept as FILE.orig. Complete files are not changed. Afterwards rosbag2, rosbags and mcap "
         "tools open the bag. Given a single .mcap, repairs that file only.",
         epilog="Example: velkin bag reindex rosbag2_2026_01_01-12_00_00 ; velkin bag info rosbag2_2026_01_01-12_00_00",
     )
@@ -74,6 +69,8 @@ def _size(n):
 
 def _stamp(ns):
     """{'ns', 'sec', 'utc'} of a log time."""
+    from velkin_msgs_adapters.time import NS_PER_S
+
     if ns is None:
         return None
     utc = datetime.fromtimestamp(ns / NS_PER_S, tz=timezone.utc)
@@ -81,6 +78,10 @@ def _stamp(ns):
 
 
 def _qos_list(channel):
+    import yaml
+
+    from velkin_msgs_adapters import bag_metadata
+
     text = channel.metadata.get("offered_qos_profiles", "")
     try:
         qos = bag_metadata.load_yaml(text) if text else []
@@ -91,7 +92,9 @@ def _qos_list(channel):
 
 def bag_info(path):
     """The information `velkin bag info` prints, as a plain dict."""
+    from velkin_msgs_adapters import bag_metadata
     from velkin_msgs_adapters.bag_reader import BagReader
+    from velkin_msgs_adapters.time import NS_PER_S
 
     with BagReader(path) as reader:
         files, topics = [], {}
@@ -187,6 +190,7 @@ class _Progress:
 
 
 def run_reindex(args):
+    from velkin_msgs_adapters import bag_metadata
     from velkin_msgs_adapters.bag_reindex import reindex
 
     from ..json_output import print_json
