@@ -123,3 +123,15 @@ def test_the_reindex_help_names_the_backup_file_reindex_keeps():
 
     status, out, _ = loaded_by("bag", "reindex", "--help")
     assert status == 0 and f"FILE{BACKUP_SUFFIX}" in out.replace("\n", " ").replace("  ", " ")
+
+
+def test_analyze_of_one_bag_leaves_its_report_and_plots_whole(tmp_path, capsys):
+    status, out, err = program("analyze", BAG, "--robot", "ur5e", "--out", str(tmp_path / "leaving"), "--quiet")
+    assert status == 0, err
+    assert main(["analyze", BAG, "--robot", "ur5e", "--out", str(tmp_path / "returning"), "--quiet"]) == 0
+    capsys.readouterr()
+    left, returned = tmp_path / "leaving", tmp_path / "returning"
+    assert sorted(p.name for p in left.iterdir()) == sorted(p.name for p in returned.iterdir())
+    assert (left / "report.md").read_text() == (returned / "report.md").read_text().replace("returning", "leaving")
+    for png in left.glob("*.png"):
+        assert png.read_bytes().endswith(b"IEND\xaeB`\x82")  # a PNG's closing chunk: the file was written out

@@ -61,7 +61,8 @@ def main(argv=None):
 
     Start-up imports many long-lived objects (numba's) and makes little garbage, so the cyclic collector is off until
     the command runs, and for the one-shot commands until they end (the collector's state is restored on return).
-    When ``argv`` is None the process ends after this call, and a one-shot command ends it here (``leave``).
+    When ``argv`` is None the process ends after this call, and a one-shot command (or a run that set
+    ``args.nothing_to_close``) ends it here (``leave``).
     """
     program, collecting = argv is None, gc.isenabled()
     gc.disable()
@@ -78,15 +79,15 @@ def main(argv=None):
     finally:
         if collecting:
             gc.enable()
-    if program and args.command in ONE_SHOT:
+    if program and (args.command in ONE_SHOT or getattr(args, "nothing_to_close", False)):
         leave(status)
     return status
 
 
 def leave(status):
     """End this process now with ``status``, its output flushed, without the interpreter's teardown: freeing numba's
-    hundreds of thousands of objects one by one costs a one-shot command about 0.3 s of CPU, and such a command has
-    nothing else to close (it writes stdout and stderr only)."""
+    hundreds of thousands of objects one by one costs a one-shot command about 0.3 s of CPU (the analysis of a bag
+    0.7 s), and such a run has nothing else to close: it wrote stdout, stderr and closed files only."""
     try:
         sys.stdout.flush()
         sys.stderr.flush()

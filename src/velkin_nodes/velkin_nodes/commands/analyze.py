@@ -102,4 +102,5 @@ def run(args):
         return run_fleet(paths, robot, options, args)
     if args.workers is not None or args.scheduler or args.tls_ca_file or args.tls_cert or args.tls_key:
         print("velkin analyze: note: one bag is analysed in this process; --workers/--scheduler/--tls-* unused", file=sys.stderr)
+    args.nothing_to_close = True  # the report and plots are closed files; a fleet's Dask cluster, though, closes at exit
     return run_single(paths[0], robot, options, args)
