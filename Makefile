@@ -23,15 +23,15 @@ export ROS_DOMAIN_ID ?= 42
 
 setup: $(KERNELS_STAMP)
 
-# --no-compile: pip would byte-compile all 70 MB of the packages' Python (~20 s of CPU); Python compiles the modules
-# a program imports, once, as it first imports them.
+# pip byte-compiles what it installs: where PYTHONDONTWRITEBYTECODE is set (as on these machines) Python would
+# otherwise compile every module it imports again in every process, numba's and rclpy's included.
 # Editable installs as PEP 660 wheels put the console scripts in .venv/bin. Without
 # --use-pep517 pip would run `setup.py develop`, which obeys setup.cfg's ROS-layout
 # script_dir and hides them in .venv/lib/<pkg>/.
 
 $(SETUP_STAMP): $(SETUP_INPUTS)
 	test -x $(PYTHON) || python3 -m venv $(VENV)
-	$(PYTHON) -m pip install --no-compile -r requirements.txt
+	$(PYTHON) -m pip install -r requirements.txt
 	$(PYTHON) -m pip install --use-pep517 --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
 	touch $@
 
@@ -42,7 +42,7 @@ $(KERNELS_STAMP): $(SETUP_STAMP) $(wildcard src/velkin_core/velkin_core/*.py)
 
 # Both files in one pip call, so that pip checks the test pins against the runtime ones (installed: no-ops).
 $(TEST_STAMP): requirements-test.txt $(SETUP_STAMP)
-	$(PYTHON) -m pip install --no-compile -r requirements.txt -r requirements-test.txt
+	$(PYTHON) -m pip install -r requirements.txt -r requirements-test.txt
 	touch $@
 
 test-setup: setup $(TEST_STAMP)
