@@ -28,7 +28,7 @@ def test_demo_runs_and_records(tmp_path, ros_domain_id):
     # The physical arm: it achieved the commanded tool twists, and the tool pushed back by the wrench feels it.
     assert s.simulated and len(s.tracking) > 50
     assert np.median([np.linalg.norm(a - c) / np.linalg.norm(c) for c, a in s.tracking]) < 0.05
-    assert s.estimates and np.abs(s.estimates[-1] - np.array(demo.WRENCH)).max() < 1.0
+    assert s.estimates and np.abs(s.estimates[-1] - np.array(demo.WRENCH)).max() < 0.3  # undamped: far from singularities
     assert "tool twist, commanded vs achieved (the simulated arm" in text
     # Every node's output is in the bag, and the bag opens in rosbags with the same counts.
     for topic in ["/joint_states", "/twist_resolver/joint_command", "/twist_resolver/twist_cmd", "/jacobian_server/jacobian",

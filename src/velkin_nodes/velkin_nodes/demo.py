@@ -33,7 +33,10 @@ SCRIPT = (
     ("yaw about the tool axis", 1.0, [0.0, 0.0, 0.0, 0.0, 0.0, 0.4], "tool0"),
     ("release: commands stop, the arm times out", 0.5, None, ""),
 )
-TRAJECTORY_OFFSET = [0.3, 0.2, -0.3, 0.2, 0.3, -0.5]
+# The trajectory's goal, where the tool is then pushed: a fixed configuration away from every singularity (σmin 0.17),
+# so that wrench_to_torque estimates the push undamped (damping_threshold 0.05). A goal relative to where the teleop
+# script ended sat near the wrist singularity (q5 ≈ -0.07, σmin 0.045) on some runs: the damped estimate was 0.5-1.3 N m off.
+TRAJECTORY_GOAL = [0.3, -1.0, 1.2, -0.3, 0.65, -0.5]
 WRENCH = [0.0, 0.0, 20.0, 0.0, 0.0, 1.0]  # tool frame: the tool pushes 20 N along its z axis and twists 1 N m about it
 SETTLE = 0.2  # s (x time_scale) from the start of a teleop phase before its commanded and achieved twists are compared
 
@@ -222,11 +225,10 @@ def run(output="bags/demo", time_scale=1.0, echo=print, domain_id=None, namespac
 
             run_for(seconds * time_scale, send)
             commanded.append(None)
-        q_now = np.array(resolver.q)
         if arm is not None:  # controller_manager would switch controllers: the arm follows trajectories now
             arm.set_parameters([Parameter("command_interface", value="trajectory")])
         echo("  trajectory_generator: goal")
-        goal = JointState(name=list(robot.joint_names), position=list(q_now + np.array(TRAJECTORY_OFFSET)))
+        goal = JointState(name=list(robot.joint_names), position=list(TRAJECTORY_GOAL))
         goal_pub.publish(goal)
         spin(10.0, until=lambda: planner.plan is not None)
         s.plan_duration = planner.plan.duration if planner.plan is not None else 0.0
