@@ -7,7 +7,8 @@ against a script doing the same, measured in the same run, rounds interleaved, m
   (issue 20: <= 3x);
 - one-shot: ``velkin jacobian|fk|torque --robot ur5e.urdf --q Q`` (velkin_core's ur5e.urdf) against a Pinocchio
   script computing the same from the same file, its URDF parse included: the frame Jacobian of tool0 and its
-  singular values; the pose of tool0; J^T F + g(q) (issue 20: <= 1.5x);
+  singular values; the pose of tool0; J^T F + g(q) (issue 20: <= 1.5x). These programs interpret their kernels
+  (velkin_core.jit.interpret_kernels: numba is not imported);
 - analyze: ``velkin analyze BAG --robot ur5e --json --quiet`` (a subprocess: start-up included) on a bag of
   300,000 JointState messages against the plain rosbags read loop over it (bench_analyze: bag and loop), as the
   loop's time over velkin's (issue 20: >= 5x); median of 3 rounds.

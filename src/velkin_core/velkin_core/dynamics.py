@@ -25,7 +25,7 @@ from . import rigid_body
 from .batches import in_chunks
 from .errors import VelkinError
 from .jdot import jacobian_dot
-from .jit import any_layout, specialization
+from .jit import any_layout, records, specialization
 from .kinematics import jacobian
 from .statics import check_wrench
 from .thread_workspaces import mine
@@ -54,7 +54,7 @@ def pack_inertias(robot):
     for record, joint in zip(bodies, robot.joints):
         record["mass"], record["com"], record["inertia"] = joint.inertial.mass, joint.inertial.com, joint.inertial.inertia
     bodies.flags.writeable = False
-    return bodies
+    return records(bodies)
 
 
 class DynamicsWorkspace:
@@ -76,7 +76,7 @@ class DynamicsWorkspace:
         n = robot.n
         self.shape = (n,)
         self.bodies = pack_inertias(robot)
-        self.boundary = np.zeros(1, dtype=rigid_body.BOUNDARY_DTYPE)
+        self.boundary = records(np.zeros(1, dtype=rigid_body.BOUNDARY_DTYPE))
         self.boundary["gravity"], self.boundary["tool"] = GRAVITY, robot.tool[:3]
         self.still = self.boundary.copy()  # no gravity: the Coriolis and centrifugal torques alone (neither is written to)
         self.still["gravity"] = 0.0
@@ -190,7 +190,7 @@ def _boundary(ws, gravity, wrench=None, frame="base"):
         if frame not in _WRENCH_FRAMES:
             raise VelkinError(f"frame: {frame!r} is not one of {list(_WRENCH_FRAMES)}")
         floats[_BOUNDARY["wrench_" + frame]] = F
-    return floats.view(rigid_body.BOUNDARY_DTYPE)
+    return records(floats.view(rigid_body.BOUNDARY_DTYPE))
 
 
 def _rnea(robot, ws, q, qd, qdd, boundary):

@@ -15,9 +15,15 @@ Where the cache goes (numba's own locators, tried in this order):
 
 When none of them can be written, the kernel is compiled in memory for this process only: an
 import never fails because a cache cannot be written.
+
+A process that evaluates a formula once (the one-shot commands ``velkin jacobian``, ``fk`` and ``torque``) calls
+``interpret_kernels()`` before it imports any kernel: every kernel then stays the plain Python function it is
+written as, and numba is not imported at all. Importing numba and loading cached machine code take several times
+longer than interpreting a kernel once (benchmarks/bench_cli.py); the results are the same to the bit, as the
+kernels do IEEE 754 arithmetic in the order written either way (tests/test_interpreted_kernels.py).
 """
 
-import numba
+import numpy as np
 
 # Compiled code follows IEEE 754 exactly (no fastmath): results equal the formulas to the last bit
 # that numpy would give, and NaN/inf checks stay meaningful.
@@ -25,6 +31,24 @@ _OPTIONS = {"nogil": True, "error_model": "numpy", "boundscheck": False}
 
 
 _KERNELS = []  # every kernel's dispatcher, for ``compilations``
+_interpreted = False
+
+
+def interpret_kernels():
+    """Leave every kernel defined from now on as plain Python (no numba), unless one is defined already.
+
+    Returns whether kernels are interpreted in this process: False when a module with kernels was imported before
+    (they are compiled, and stay so: one process never mixes the two).
+    """
+    global _interpreted
+    _interpreted = _interpreted or not _KERNELS
+    return _interpreted
+
+
+def records(array):
+    """A record array (model.CHAIN_DTYPE and rigid_body's) as the kernels take it: numba reads its fields as
+    attributes of each record (``joint.axis``), and interpreted kernels do too through a ``numpy.recarray`` view."""
+    return array.view(np.recarray) if _interpreted else array
 
 
 def kernel(function=None, *, inline=False):
@@ -36,6 +60,10 @@ def kernel(function=None, *, inline=False):
     """
     if function is None:
         return lambda f: kernel(f, inline=inline)
+    if _interpreted:
+        return function
+    import numba
+
     options = dict(_OPTIONS, inline="always") if inline else _OPTIONS
     try:
         dispatcher = numba.njit(cache=True, **options)(function)
@@ -52,7 +80,12 @@ def compilations():
 
 
 def any_layout(array):
-    """The numba type of ``array`` with any layout: a kernel compiled for it takes strided views as well."""
+    """The numba type of ``array`` with any layout: a kernel compiled for it takes strided views as well (interpreted:
+    ``array`` itself, an example value)."""
+    if _interpreted:
+        return array
+    import numba
+
     return numba.typeof(array).copy(layout="A")
 
 
@@ -64,4 +97,8 @@ def specialization(dispatcher, *args):
     exactly these types (dtype, dimensions, layout): workspaces use it on buffers they own and on
     inputs they have checked.
     """
+    if _interpreted:
+        return dispatcher
+    import numba
+
     return dispatcher.compile(tuple(a if isinstance(a, numba.types.Type) else numba.typeof(a) for a in args))

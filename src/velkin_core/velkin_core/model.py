@@ -24,6 +24,7 @@ import numpy as np
 
 from .checks import rigid_transform
 from .errors import VelkinError
+from .jit import records
 from .se3 import inv_transform, skew
 
 REVOLUTE = "revolute"
@@ -184,6 +185,7 @@ class Robot:
             record["axis"], record["point"], record["revolute"] = axis, point, j.type == REVOLUTE
             self.link_screws[i] = np.concatenate([np.cross(point, axis), axis] if j.type == REVOLUTE else [axis, np.zeros(3)])
         self.chain.flags.writeable = False
+        self.chain = records(self.chain)
 
     def frame(self, name):
         """(link index, 4x4 offset) of a named frame; unknown names raise VelkinError listing the known ones."""

@@ -21,6 +21,9 @@ COMMANDS = ("jacobian", "fk", "resolve", "torque", "trajectory", "analyze", "tel
 # Commands that compute one answer, print it and end: start-up (numba and the kernels it loads) is most of their time,
 # they make almost no garbage (the cyclic collector stays off while they run) and they leave without a teardown (main).
 ONE_SHOT = frozenset({"jacobian", "fk", "resolve", "torque", "trajectory"})
+# One-shot commands that evaluate their formulas at one configuration: as the program, they interpret the kernels
+# rather than import numba and load machine code (velkin_core.jit.interpret_kernels), several times quicker.
+INTERPRETED = frozenset({"jacobian", "fk", "torque"})
 
 _NEGATIVE_VALUE = re.compile(r"^-[\d.]")
 
@@ -61,7 +64,7 @@ def main(argv=None):
 
     Start-up imports many long-lived objects (numba's) and makes little garbage, so the cyclic collector is off until
     the command runs, and for the one-shot commands until they end (the collector's state is restored on return).
-    When ``argv`` is None the process ends after this call, and a one-shot command (or a run that set
+    When ``argv`` is None the process ends after this call: the commands of INTERPRETED interpret the kernels, and a one-shot command (or a run that set
     ``args.nothing_to_close``) ends it here (``leave``).
     """
     program, collecting = argv is None, gc.isenabled()
@@ -71,6 +74,10 @@ def main(argv=None):
         args = build_parser(command_of(argv)).parse_args(argv)
         if collecting and args.command not in ONE_SHOT:
             gc.enable()
+        if program and args.command in INTERPRETED:
+            from velkin_core.jit import interpret_kernels
+
+            interpret_kernels()
         try:
             status = args.run(args) or 0
         except VelkinError as e:
