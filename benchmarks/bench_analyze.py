@@ -44,6 +44,8 @@ from velkin_core.singularity import SingularityAnalyzer
 from velkin_msgs_adapters.bag_writer import BagWriter
 from velkin_nodes.analysis.bag import BagOptions, analyse_bag
 
+from rosbags_loop import read_loop
+
 RATE = 500.0
 T0_NS = 1_700_000_000_000_000_000
 SIGMA = 0.05
@@ -111,26 +113,6 @@ def run_in_process(bag, robot):
     t0, c0 = time.perf_counter(), time.process_time()
     summary, _, _ = analyse_bag(bag, robot, BagOptions(sigma_threshold=SIGMA))
     return time.perf_counter() - t0, time.process_time() - c0, summary.values["samples"]
-
-
-def read_loop(bag, robot):
-    """The plain rosbags read loop: (wall s, CPU s, messages, positions (N, n))."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
-
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    names = list(robot.joint_names)
-    t0, c0 = time.perf_counter(), time.process_time()
-    with Reader(bag) as reader:
-        q = np.empty((reader.message_count, len(names)))
-        count, idx = 0, None
-        for conn, _, raw in reader.messages():
-            msg = typestore.deserialize_cdr(raw, conn.msgtype)
-            if idx is None:
-                idx = [msg.name.index(n) for n in names]
-            q[count] = msg.position[idx]
-            count += 1
-    return time.perf_counter() - t0, time.process_time() - c0, count, q[:count]
 
 
 def bench_metrics(robot, N=100_000):
@@ -242,7 +224,7 @@ def main():
         for _ in range(REPEATS):  # interleaved, so that the load hits all alike
             runs["velkin"].append(run_velkin(bag))
             runs["in_process"].append(run_in_process(bag, robot))
-            runs["read"].append(read_loop(bag, robot))
+            runs["read"].append(read_loop(bag, robot.joint_names))
         wall, cpu, d, peak = median(runs["velkin"])
         assert d["samples"] == count, d["samples"]
         in_wall, in_cpu, in_count = median(runs["in_process"])

@@ -10,8 +10,9 @@ against a script doing the same, measured in the same run, rounds interleaved, m
   singular values; the pose of tool0; J^T F + g(q) (issue 20: <= 1.5x). These programs interpret their kernels
   (velkin_core.jit.interpret_kernels: numba is not imported);
 - analyze: ``velkin analyze BAG --robot ur5e --json --quiet`` (a subprocess: start-up included) on a bag of
-  300,000 JointState messages against the plain rosbags read loop over it (bench_analyze: bag and loop), as the
-  loop's time over velkin's (issue 20: >= 5x); median of 3 rounds.
+  300,000 JointState messages (bench_analyze's) against the plain rosbags read loop over it as a script
+  (rosbags_loop.py, a subprocess too: start-up included, as both are end to end), as the script's time over velkin's
+  (issue 20: >= 5x); the same loop in this process (no start-up) is printed beside it; median of 3 rounds.
 
 Each ratio is the median of velkin's times over the median of the baseline's. The CPU time of each median run is
 printed too: on a loaded machine it moves less than the wall time.
@@ -107,7 +108,8 @@ def bench_one_shot(velkin, rounds):
 
 def bench_analyze_command(velkin, messages, rounds):
     sys.path.insert(0, HERE)
-    from bench_analyze import read_loop, write_bag
+    from bench_analyze import write_bag
+    from rosbags_loop import read_loop
 
     from velkin_core import load_robot
 
@@ -116,20 +118,23 @@ def bench_analyze_command(velkin, messages, rounds):
     try:
         bag = os.path.join(tmp, "bag")
         write_bag(bag, messages, robot)
-        runs = {"velkin": [], "loop": []}
+        runs = {"velkin": [], "script": [], "loop": []}
+        script = [sys.executable, os.path.join(HERE, "rosbags_loop.py"), bag, *robot.joint_names]
         for _ in range(rounds):
             runs["velkin"].append(timed(velkin + ["analyze", bag, "--robot", "ur5e", "--json", "--quiet"]))
-            wall, cpu, count, _ = read_loop(bag, robot)
+            runs["script"].append(timed(script))
+            wall, cpu, count, _ = read_loop(bag, robot.joint_names)
             assert count == messages, count
             runs["loop"].append((wall, cpu))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     m = medians(runs)
-    (w, c), (lw, lc) = m["velkin"], m["loop"]
+    (w, c), (sw, sc), (lw, lc) = m["velkin"], m["script"], m["loop"]
     print(f"analyze, {messages:,} JointState messages, median of {rounds} (target >= 5x); load average {os.getloadavg()[0]:.2f}")
-    print(f"  velkin analyze (subprocess, start-up included): {w:.2f} s wall, {c:.2f} s CPU")
-    print(f"  rosbags read loop (no kinematics):              {lw:.2f} s wall, {lc:.2f} s CPU")
-    print(f"  analyze vs the read loop: {lw / w:.1f}x wall, {lc / c:.1f}x per CPU s")
+    print(f"  velkin analyze (subprocess, start-up included):      {w:.2f} s wall, {c:.2f} s CPU")
+    print(f"  rosbags read loop script (subprocess, start-up too): {sw:.2f} s wall, {sc:.2f} s CPU")
+    print(f"  the same loop in this process (no start-up):         {lw:.2f} s wall, {lc:.2f} s CPU")
+    print(f"  analyze vs the read loop script: {sw / w:.1f}x wall, {sc / c:.1f}x per CPU s; vs the loop in process {lw / w:.1f}x wall")
 
 
 def main():
