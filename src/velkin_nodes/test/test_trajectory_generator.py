@@ -99,7 +99,10 @@ def test_other_profiles_reach_the_goal(harness, gen, profile):
 
 
 def test_new_goal_replaces_the_running_one_smoothly(harness, gen):
-    node, goal, via, plans, stream = gen(profile="quintic", duration=1.0, rate=200.0, max_acceleration=100.0)
+    # The full velocity limits: the new goal must be reachable in 1 s from wherever the first plan is when it arrives,
+    # which on a loaded machine is anywhere from 0.3 s in to its end (at most 0.56 of the limits, at half of them
+    # 1.12: rejected as infeasible from 0.45 s in).
+    node, goal, via, plans, stream = gen(profile="quintic", duration=1.0, rate=200.0, max_acceleration=100.0, velocity_scale=1.0)
     goal.publish(goal_msg(Q0 + 0.6))
     assert harness.spin_until(lambda: len(stream) > 60, 5.0)  # ~0.3 s in: moving fast
     qf = Q0 + np.array([-0.3, 0.1, 0.0, 0.2, -0.1, 0.3])
