@@ -17,8 +17,9 @@ When none of them can be written, the kernel is compiled in memory for this proc
 import never fails because a cache cannot be written.
 
 A process that evaluates a formula once (the one-shot commands ``velkin jacobian``, ``fk`` and ``torque``) calls
-``interpret_kernels()`` before it imports any kernel: every kernel then stays the plain Python function it is
-written as, and numba is not imported at all. Importing numba and loading cached machine code take several times
+``interpret_kernels()`` before it imports any kernel or makes a Robot (``records`` views a Robot's packed records
+for the interpreted kernels): every kernel then stays the plain Python function it is written as, and numba is not
+imported at all. Importing numba and loading cached machine code take several times
 longer than interpreting a kernel once (benchmarks/bench_cli.py); the results are the same to the bit, as the
 kernels do IEEE 754 arithmetic in the order written either way (tests/test_interpreted_kernels.py).
 """
