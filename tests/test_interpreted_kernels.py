@@ -67,12 +67,11 @@ def evaluate(robot, Q):
 
 SCRIPT = (
     "import json, sys\n"
-    "import numpy as np\n"
+    "sys.path.insert(0, sys.argv[1])\n"
     "from velkin_core.jit import interpret_kernels\n"
     "assert interpret_kernels()\n"
-    "from velkin_core import load_robot\n"
-    "from test_interpreted_kernels import configurations, evaluate\n"
-    "print(json.dumps({r: evaluate(load_robot(r), configurations(load_robot(r))) for r in sys.argv[1:]}))\n"
+    "from test_interpreted_kernels import results\n"
+    "print(json.dumps({name: results(name) for name in sys.argv[2:]}))\n"
     "assert 'numba' not in sys.modules\n"
 )
 
@@ -84,14 +83,19 @@ def configurations(robot, count=12):
     return np.vstack([np.zeros(robot.n), np.random.default_rng(7).uniform(lo, hi, (count, robot.n))])
 
 
+def results(name):
+    """``evaluate`` of the robot ``name`` at its ``configurations``."""
+    robot = load_robot(name)
+    return evaluate(robot, configurations(robot))
+
+
 def test_interpreted_kernels_give_the_compiled_results_to_the_bit():
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.dirname(__file__), os.environ.get("PYTHONPATH", "")]))
-    done = subprocess.run([sys.executable, "-c", SCRIPT, *ROBOTS], capture_output=True, text=True, timeout=600, env=env)
+    here = os.path.dirname(os.path.abspath(__file__))
+    done = subprocess.run([sys.executable, "-c", SCRIPT, here, *ROBOTS], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     interpreted = json.loads(done.stdout)
     for name in ROBOTS:
-        robot = load_robot(name)
-        compiled = evaluate(robot, configurations(robot))
+        compiled = results(name)
         assert len(compiled) == 13
         assert interpreted[name] == compiled, name
 

@@ -64,8 +64,8 @@ def main(argv=None):
 
     Start-up imports many long-lived objects (numba's) and makes little garbage, so the cyclic collector is off until
     the command runs, and for the one-shot commands until they end (the collector's state is restored on return).
-    When ``argv`` is None the process ends after this call: the commands of INTERPRETED interpret the kernels, and a one-shot command (or a run that set
-    ``args.nothing_to_close``) ends it here (``leave``).
+    When ``argv`` is None the process ends after this call: the commands of INTERPRETED interpret the kernels, and a
+    one-shot command (or a run that set ``args.nothing_to_close``) ends it here (``leave``).
     """
     program, collecting = argv is None, gc.isenabled()
     gc.disable()

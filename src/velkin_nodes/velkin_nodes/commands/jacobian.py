@@ -1,8 +1,8 @@
 """velkin jacobian: the Jacobian, tool pose and conditioning of an arm at one configuration.
 
 The options import nothing heavy (so `--help` is quick); what a run needs, the kinematics and the singularity
-analysis, is imported by the functions that use it. As its own program the command interprets the kernels (velkin_nodes.cli,
-INTERPRETED).
+analysis, is imported by the functions that use it. As its own program the command interprets the kernels
+(velkin_nodes.cli, INTERPRETED).
 """
 
 from velkin_core.conventions import FRAMES, ROWS
