@@ -142,6 +142,28 @@ def tool_motion_into(J, T, qd, F, tool_axes, speed, angular_speed, tau):
             tau[k, j] = Jk[0, j] * f0 + Jk[1, j] * f1 + Jk[2, j] * f2 + Jk[3, j] * m0 + Jk[4, j] * m1 + Jk[5, j] * m2
 
 
+# The per-joint quantities of each finalised sample that the peaks and the events watch (joint_watch_into).
+WATCHED = ("above_lower", "below_upper", "limit_distance", "speed", "acceleration", "effort", "torque",
+           "velocity_jump", "acceleration_jump", "acceleration_jump_step")
+
+
+@kernel
+def joint_watch_into(q, qd, qdd, effort, tau, jump_v, jump_a, dt, lower, upper, out):
+    """The quantities of WATCHED, out[k] (N, n), from samples i and joints j of q, q̇, q̈, the efforts, τ = J^T F,
+    the jumps off the line of q̇ and of q̈ (module docstring) and dt (N,) = (t_(i+1) - t_(i-1)) / 2:
+    q - lower and upper - q (the distances to the position limits, q finite), their minimum, |q̇|, |q̈|,
+    |effort|, |τ|, |q̇ jump|, |q̈ jump| and |q̈ jump| dt (the change of velocity it makes within a sample)."""
+    for i in range(q.shape[0]):
+        for j in range(q.shape[1]):
+            d_low, d_up = q[i, j] - lower[j], upper[j] - q[i, j]
+            jump = abs(jump_a[i, j])
+            out[0, i, j], out[1, i, j] = d_low, d_up
+            out[2, i, j] = d_low if d_low < d_up else d_up
+            out[3, i, j], out[4, i, j] = abs(qd[i, j]), abs(qdd[i, j])
+            out[5, i, j], out[6, i, j] = abs(effort[i, j]), abs(tau[i, j])
+            out[7, i, j], out[8, i, j], out[9, i, j] = abs(jump_v[i, j]), jump, jump * dt[i]
+
+
 def hold_previous(t, t_src, values):
     """Sample and hold: at each time t (N,) the latest row of ``values`` (M, k) with t_src <= t (t_src sorted);
     NaN before the first."""
@@ -238,6 +260,7 @@ class RecordingAnalyzer:
         self._band = self.limit_margin * np.where(np.isfinite(span), span, 0.0)  # no band beside a missing limit
         self._vscale = np.where(np.isfinite(robot.velocity_limits), robot.velocity_limits, 1.0)
         self._pending = None
+        self._buffers = {}
         self._ctx = 0
         self._count = 0
         self._t_first = self._t_last = float("nan")
@@ -356,7 +379,9 @@ class RecordingAnalyzer:
         tool_motion_into(J, T, np.ascontiguousarray(qd), F, self.wrench_frame == "tool", speed, angular_speed, tau)
         effort = W["effort"][s]
         self._effort_samples += int(np.isfinite(effort).all(axis=1).sum())
-        d_low, d_up = q - robot.lower, robot.upper - q
+        watched = self._buffer("watched", (len(WATCHED), len(t), robot.n))
+        joint_watch_into(q, qd, qdd, effort, tau, jump_v[s], jump_a[s], dt_c[s], robot.lower, robot.upper, watched)
+        w = dict(zip(WATCHED, watched))
         pk = self._peaks
         for key, V in (
             ("manipulability", m.manipulability[:, None]),
@@ -364,27 +389,25 @@ class RecordingAnalyzer:
             ("condition_number", m.condition_number[:, None]),
             ("position_min", q),
             ("position_max", q),
-            ("limit_distance", np.minimum(d_low, d_up)),
-            ("velocity", np.abs(qd)),
-            ("acceleration", np.abs(qdd)),
-            ("effort", np.abs(effort)),
-            ("wrench_torque", np.abs(tau)),
+            ("limit_distance", w["limit_distance"]),
+            ("velocity", w["speed"]),
+            ("acceleration", w["acceleration"]),
+            ("effort", w["effort"]),
+            ("wrench_torque", w["torque"]),
             ("tool_speed", speed[:, None]),
             ("tool_angular_speed", angular_speed[:, None]),
             ("tool_min", p),
             ("tool_max", p),
         ):
             pk[key].add(t, V)
+        spike = self.spike_fraction * self._vscale
         with np.errstate(invalid="ignore"):
             masks = {
-                "position_lower": (d_low < self._band, d_low),
-                "position_upper": (d_up < self._band, d_up),
-                "velocity": (np.abs(qd) > (1.0 - self.limit_margin) * robot.velocity_limits, np.abs(qd)),
-                "velocity_spike": (np.abs(jump_v[s]) > self.spike_fraction * self._vscale, np.abs(jump_v[s])),
-                "acceleration_spike": (
-                    np.abs(jump_a[s]) * dt_c[s, None] > self.spike_fraction * self._vscale,
-                    np.abs(jump_a[s]),
-                ),
+                "position_lower": (w["above_lower"] < self._band, w["above_lower"]),
+                "position_upper": (w["below_upper"] < self._band, w["below_upper"]),
+                "velocity": (w["speed"] > (1.0 - self.limit_margin) * robot.velocity_limits, w["speed"]),
+                "velocity_spike": (w["velocity_jump"] > spike, w["velocity_jump"]),
+                "acceleration_spike": (w["acceleration_jump_step"] > spike, w["acceleration_jump"]),
             }
         for j, (_, kind, runs) in enumerate(self._joint_runs):
             mask, value = masks[kind]
@@ -400,6 +423,15 @@ class RecordingAnalyzer:
             self._t_first = float(t[0])
         self._t_last = float(t[-1])
         self._count += t.size
+
+    def _buffer(self, name, shape):
+        """A C-contiguous array of ``shape`` in the analyzer's own memory, kept and reused from chunk to chunk (its
+        values are the caller's to write): fresh memory for every chunk would cost a page fault per 4 KiB."""
+        size = math.prod(shape)
+        buffer = self._buffers.get(name)
+        if buffer is None or buffer.size < size:
+            buffer = self._buffers[name] = np.empty(size)
+        return buffer[:size].reshape(shape)
 
     def _summary(self):
         robot, names, pk = self.robot, self.robot.joint_names, self._peaks
