@@ -15,6 +15,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from velkin_core.errors import VelkinError
 
+from .byte_rows import byte_rows
 from .cdr_decode import decoder
 from .cdr_types import CDR_LE, CdrError
 from .joint_state import FIELDS, joint_state_to_arrays, name_index
@@ -111,16 +112,6 @@ def _matching(rows, template, signature):
     return out
 
 
-def _rows(arr, starts, length):
-    """(len(starts), length) bytes of the messages at ``starts``: a view when they are evenly
-    spaced (one topic's records back to back in a chunk), else a gathered copy."""
-    if len(starts) > 1:
-        stride = int(starts[1] - starts[0])
-        if stride >= length and np.all(np.diff(starts) == stride):
-            return np.lib.stride_tricks.as_strided(arr[starts[0]:], (len(starts), length), (stride, 1), writeable=False)
-    return arr[starts[:, None] + np.arange(length)]
-
-
 def _doubles(rows, offset, count):
     return np.ascontiguousarray(rows[:, offset:offset + 8 * count]).view("<f8")
 
@@ -167,7 +158,7 @@ def decode_joint_states(buf, starts, ends, joint_names=None):
             continue
         length = ends[i0] - starts[i0]
         same = np.flatnonzero(ends[pending] - starts[pending] == length)  # positions in pending
-        rows = _rows(arr, starts[pending[same]], length)
+        rows = byte_rows(arr, starts[pending[same]], length)
         matches = _matching(rows, arr[starts[i0]:ends[i0]], layout.signature)
         if not matches.all():
             rows, same = rows[matches], same[matches]

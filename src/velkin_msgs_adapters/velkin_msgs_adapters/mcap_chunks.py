@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import mcap_records as rec
+from .byte_rows import byte_rows
 from .compression import decompress
 from .mcap_records import MESSAGE_FIELDS, RECORD_HEADER, CorruptRecord, McapFormatError, Op
 
@@ -128,7 +129,7 @@ def indexed_block(records, pos, indexes, every, channel_ids, lo, hi):
         return None
     offsets = offsets.astype(np.int64)
     buf = np.frombuffer(records, np.uint8)
-    head = buf[offsets[:, None] + np.arange(_MESSAGE_HEAD)]
+    head = byte_rows(buf, offsets, _MESSAGE_HEAD)
     lengths = head[:, 1:9].copy().view("<u8")[:, 0]
     if np.any(lengths > n):
         return None
