@@ -33,7 +33,11 @@ from velkin_msgs_adapters.time import NS_PER_S, time_to_ns
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 STRING = "std_msgs/msg/String"
 ROBOT_DESCRIPTION = "/robot_description"
-CHUNK = 50_000  # JointStates per batch: bounds the memory of the analysis
+# JointStates per batch: bounds the memory of the analysis. Batches of 10,000 (0.5 MB per array of a 6-joint arm)
+# reuse their memory from batch to batch; batches of 50,000 took fresh pages each time (on bench_cli's 300,000-message
+# bag, 100,000 page faults instead of 35,000), and the first batch, decoded before the analysis can start, took 5 times
+# as long.
+CHUNK = 10_000
 
 
 @dataclass(frozen=True)
