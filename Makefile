@@ -11,6 +11,9 @@ SETUP_STAMP := $(VENV)/.velkin-setup-stamp
 TEST_STAMP := $(VENV)/.velkin-test-stamp
 # Compile and cache the core's kernels again whenever its sources change.
 KERNELS_STAMP := $(VENV)/.velkin-kernels-stamp
+# Byte-compile the packages' sources again whenever they change.
+BYTECODE_STAMP := $(VENV)/.velkin-bytecode-stamp
+SOURCES := $(foreach p,$(PACKAGES),$(wildcard src/$(p)/$(p)/*.py src/$(p)/$(p)/*/*.py))
 SETUP_INPUTS := requirements.txt \
 	$(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/setup.cfg src/$(p)/package.xml)
 
@@ -21,7 +24,7 @@ export ROS_DOMAIN_ID ?= 42
 
 .PHONY: setup test-setup test demo bench clean
 
-setup: $(KERNELS_STAMP)
+setup: $(BYTECODE_STAMP) $(KERNELS_STAMP)
 
 # pip byte-compiles what it installs: where PYTHONDONTWRITEBYTECODE is set (as on these machines) Python would
 # otherwise compile every module it imports again in every process, numba's and rclpy's included.
@@ -38,6 +41,13 @@ $(SETUP_STAMP): $(SETUP_INPUTS)
 # One warm-up process per core: a cold cache compiles in about 1/cores of the time (velkin_core/warmup.py).
 $(KERNELS_STAMP): $(SETUP_STAMP) $(wildcard src/velkin_core/velkin_core/*.py)
 	$(PYTHON) -m velkin_core.warmup --jobs $(shell nproc 2>/dev/null || echo 1)
+	touch $@
+
+# Python reads the byte code it finds but, where PYTHONDONTWRITEBYTECODE is set, never writes any: pip compiled what
+# it installed, and the editable sources are compiled here, else every velkin process compiles its own modules again
+# (about 80 ms of a `velkin analyze`; a stale .pyc is never used, Python checks each against its source).
+$(BYTECODE_STAMP): $(SETUP_STAMP) $(SOURCES)
+	$(PYTHON) -m compileall -q $(foreach p,$(PACKAGES),src/$(p)/$(p))
 	touch $@
 
 # Both files in one pip call, so that pip checks the test pins against the runtime ones (installed: no-ops).
