@@ -196,6 +196,31 @@ def test_tiny_chunks_equal_one_pass():
     assert_same(one.to_dict(), many.to_dict())
 
 
+def test_metrics_of_each_sample_do_not_depend_on_the_chunking_bit_for_bit():
+    """The batched metrics rotate each block of 64 configurations until its last matrix converges, so a σ near zero
+    depends on its block-mates in its last digits: the analyzer finalises whole blocks counted from the first
+    sample, and every sample gets the same metrics, bit for bit, whatever the chunks it came in."""
+    t, q = wrist_crossing(4001, 8.0)
+    q[:, 4] = np.linspace(-2e-3, 2e-3, len(t))  # σmin down to ~1e-7 of the arm's scale
+
+    def sigmas(chunks):
+        seen = []
+        a = RecordingAnalyzer(UR5E, on_metrics=lambda m: seen.append(m.sigma_min.copy()))
+        for idx in np.split(np.arange(len(t)), chunks):
+            a.add(t[idx], q[idx])
+        summary = a.finish()
+        return np.concatenate(seen), summary
+
+    one, one_summary = sigmas([])
+    assert one.min() < 1e-5
+    for chunks in ([1000, 2000, 3000], [37, 1001, 2222, 3999], list(range(7, 4001, 300))):
+        many, many_summary = sigmas(chunks)
+        assert many.tobytes() == one.tobytes(), chunks
+        assert many_summary.to_dict()["sigma_min_min"] == one_summary.to_dict()["sigma_min_min"]
+        for name in ("first", "low", "high"):
+            assert getattr(many_summary.series, name).tobytes() == getattr(one_summary.series, name).tobytes()
+
+
 def test_envelope_keeps_extremes_within_its_capacity():
     rng = np.random.default_rng(1)
     x = rng.normal(size=(10_007, 2))

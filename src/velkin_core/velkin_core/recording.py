@@ -24,8 +24,10 @@ Events (runs of consecutive samples, [t_start, t_end]):
 - timestamp gap: t_i - t_{i-1} > ``gap_factor`` x the median interval.
 
 Chunking does not change the result: a sample is finalised once the three samples after it are
-known (q̈ and its spike test need q_{i-3} .. q_{i+3}), and every accumulator depends only on the
-finalised samples in order (``recording_streams``).
+known (q̈ and its spike test need q_{i-3} .. q_{i+3}), samples are finalised in whole blocks of JACOBI_BLOCK
+counted from the first (the batched metrics iterate each block's Jacobi rotations until its last matrix has
+converged, so that a σ near zero depends on its block-mates in its last digits), and every accumulator depends only
+on the finalised samples in order (``recording_streams``); only the path length, a sum, is added up per chunk.
 """
 
 import math
@@ -38,6 +40,7 @@ from .checks import positive
 from .conventions import RECORDING_LIMIT_MARGIN, RECORDING_SIGMA_THRESHOLD
 from .errors import VelkinError
 from .jit import kernel
+from .linalg import JACOBI_BLOCK
 from .recording_streams import Envelope, GapFinder, Peak, Runs
 from .singularity import SingularityAnalyzer
 
@@ -337,6 +340,7 @@ class RecordingAnalyzer:
             cols = {k: v[keep] for k, v in cols.items()}
         W = cols if self._pending is None else {k: np.concatenate([self._pending[k], cols[k]]) for k in cols}
         end = W["t"].size - _LAG
+        end -= (self._count + end - self._ctx) % JACOBI_BLOCK  # whole blocks (module docstring)
         if end > self._ctx:
             self._finalise(W, self._ctx, end)
             start = max(0, end - _LAG)
