@@ -134,8 +134,8 @@ class BagReader:
 
     def _decompressed(self, f, block, skip_errors):
         """The block with each payload zstd-decompressed (rosbag2's per-message compression)."""
-        out = Block(bytearray(), block.origin, block.in_chunk)
-        for k, (s, e) in enumerate(zip(block.starts, block.ends)):
+        buf, messages = bytearray(), []
+        for k, (channel, log_time, s, e) in enumerate(block.entries()):
             try:
                 payload = decompress_message(block.buf[s:e])
             except ValueError as err:
@@ -144,20 +144,15 @@ class BagReader:
                     raise error from None
                 self.skipped.append(Skipped(f.path, error.offset, None, 1, error.what))
                 continue
-            out.channels.append(block.channels[k])
-            out.times.append(block.times[k])
-            out.records.append(block.records[k])
-            out.starts.append(len(out.buf))
-            out.buf += payload
-            out.ends.append(len(out.buf))
-        out.buf = bytes(out.buf)
-        return out
+            messages.append((channel, log_time, len(buf), len(buf) + len(payload), int(block.records[k])))
+            buf += payload
+        return Block.of(bytes(buf), block.origin, block.in_chunk, messages)
 
-    def _channel(self, f, block, k, skip_errors):
-        """The Channel of message k, or None after recording a skip."""
-        channel = f.channels.get(block.channels[k])
+    def _channel(self, f, block, k, channel_id, skip_errors):
+        """The Channel ``channel_id`` of message k, or None after recording a skip."""
+        channel = f.channels.get(channel_id)
         if channel is None:
-            error = BagError(f"message on channel id {block.channels[k]}, which has no Channel record",
+            error = BagError(f"message on channel id {channel_id}, which has no Channel record",
                              file=f.path, offset=_where(block, k))
             if not skip_errors:
                 raise error
@@ -168,10 +163,10 @@ class BagReader:
         """Yield (topic, log time ns, CDR bytes) in file order; start_ns <= log time < end_ns."""
         for f, block in self._blocks(topics, start_ns, end_ns, skip_errors):
             buf = block.buf
-            for k, (s, e) in enumerate(zip(block.starts, block.ends)):
-                channel = self._channel(f, block, k, skip_errors)
+            for k, (channel_id, log_time, s, e) in enumerate(block.entries()):
+                channel = self._channel(f, block, k, channel_id, skip_errors)
                 if channel is not None:
-                    yield channel.topic, block.times[k], buf[s:e]
+                    yield channel.topic, log_time, buf[s:e]
 
     def _decoder(self, f, channel):
         """decode function of a channel's messages, or the BagError explaining why there is none."""
@@ -206,8 +201,8 @@ class BagReader:
         undecodable = {}
         for f, block in self._blocks(topics, start_ns, end_ns, skip_errors):
             buf = block.buf
-            for k, (s, e) in enumerate(zip(block.starts, block.ends)):
-                channel = self._channel(f, block, k, skip_errors)
+            for k, (channel_id, log_time, s, e) in enumerate(block.entries()):
+                channel = self._channel(f, block, k, channel_id, skip_errors)
                 if channel is None:
                     continue
                 decode = self._decoder(f, channel)
@@ -229,7 +224,7 @@ class BagReader:
                         raise error from None
                     self.skipped.append(Skipped(f.path, error.offset, channel.topic, 1, error.what))
                     continue
-                yield channel.topic, block.times[k], msg
+                yield channel.topic, log_time, msg
 
 
 def joint_state_topic(reader, topic=None):
@@ -283,7 +278,7 @@ def iter_joint_state_chunks(bag, topic=None, joint_names=None, batch_size=100_00
     parts, pending, t0_ns = [], 0, None
     for f, block in bag._blocks(topic, start_ns, end_ns, skip_errors):
         decoded = decode_joint_states(block.buf, block.starts, block.ends, names)
-        log_ns = np.asarray(block.times, dtype=np.uint64)[decoded.kept]
+        log_ns = block.times[decoded.kept]
         part = {"t_ns": decoded.stamp_ns, "q": decoded.position, "qdot": decoded.velocity, "effort": decoded.effort}
         late = log_ns > _INT64_MAX  # a uint64 log time that int64 nanoseconds cannot hold
         errors = decoded.errors

@@ -79,8 +79,8 @@ def _rewrite(mcap, target, compression, progress):
 
         for block in mcap.blocks(skip_errors=True, on_skip=skipped.append):
             buf = block.buf
-            for k, (start, end) in enumerate(zip(block.starts, block.ends)):
-                new = channel_id(block.channels[k])
+            for channel, _, start, end in block.entries():
+                new = channel_id(channel)
                 if new is None:
                     continue
                 _, sequence, log_time, publish_time = MESSAGE_FIELDS.unpack_from(buf, start - MESSAGE_FIELDS.size)

@@ -7,7 +7,7 @@ name (CorruptRecord).
 """
 
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,17 +23,34 @@ _CHUNK_HEAD = rec.CHUNK_FIELDS.size + 4  # fixed fields and the compression stri
 
 @dataclass
 class Block:
-    """Decompressed bytes and, per selected message, its channel, log time, payload span and the
-    offset of its record (in ``buf`` for a chunk; 0 for a lone message at file offset ``origin``)."""
+    """Decompressed bytes and, per selected message k, its channel ``channels[k]``, log time ``times[k]`` (ns),
+    payload ``buf[starts[k]:ends[k]]`` and the offset ``records[k]`` of its record (in ``buf`` for a chunk; 0 for a
+    lone message at file offset ``origin``): arrays (int64; uint64 log times), as the vectorised decoders take them."""
 
     buf: bytes
     origin: int
     in_chunk: bool
-    channels: list = field(default_factory=list)
-    times: list = field(default_factory=list)
-    starts: list = field(default_factory=list)
-    ends: list = field(default_factory=list)
-    records: list = field(default_factory=list)
+    channels: np.ndarray
+    times: np.ndarray
+    starts: np.ndarray
+    ends: np.ndarray
+    records: np.ndarray
+
+    @classmethod
+    def of(cls, buf, origin, in_chunk, messages):
+        """The Block of ``messages``: (channel id, log time, payload start, payload end, record offset) each."""
+        columns = tuple(zip(*messages)) or ((),) * 5
+        return cls(buf, origin, in_chunk, *(np.array(c, dtype=t) for c, t in zip(columns, _COLUMN_TYPES)))
+
+    def __len__(self):
+        return len(self.starts)
+
+    def entries(self):
+        """(channel id, log time ns, payload start, payload end) of each message, as Python ints."""
+        return zip(self.channels.tolist(), self.times.tolist(), self.starts.tolist(), self.ends.tolist())
+
+
+_COLUMN_TYPES = (np.int64, np.uint64, np.int64, np.int64, np.int64)  # of Block.of's message tuples
 
 
 def chunk_header(read, pos, length):
@@ -88,15 +105,8 @@ def chunk_messages(records, pos, register):
 
 def walked_block(records, pos, register, channel_ids, lo, hi):
     """The Block of the selected messages of a chunk, found by walking its records."""
-    block = Block(records, pos, True)
-    for channel_id, log_time, start, stop, offset in chunk_messages(records, pos, register):
-        if (channel_ids is None or channel_id in channel_ids) and lo <= log_time < hi:
-            block.channels.append(channel_id)
-            block.times.append(log_time)
-            block.starts.append(start)
-            block.ends.append(stop)
-            block.records.append(offset)
-    return block
+    return Block.of(records, pos, True, [m for m in chunk_messages(records, pos, register)
+                                         if (channel_ids is None or m[0] in channel_ids) and lo <= m[1] < hi])
 
 
 def _no_message_in(records, start, end):
@@ -148,5 +158,4 @@ def indexed_block(records, pos, indexes, every, channel_ids, lo, hi):
     if channel_ids is not None:
         keep &= np.isin(channels, list(channel_ids))
     channels, times, offsets, ends = channels[keep], times[keep], offsets[keep], ends[keep]
-    return Block(records, pos, True, channels.tolist(), times.tolist(), (offsets + _MESSAGE_HEAD).tolist(),
-                 ends.tolist(), offsets.tolist())
+    return Block(records, pos, True, channels, times, offsets + _MESSAGE_HEAD, ends, offsets)

@@ -394,8 +394,8 @@ class McapFile:
             if indexes:  # records that the index points at but that are no messages (where no CRC tells)
                 listed = sum(int(np.count_nonzero((e[:, 0] >= lo) & (e[:, 0] < hi))) for c, e in indexes.items()
                              if channel_ids is None or c in channel_ids)
-                missing = max(listed - len(block.channels), 0)
-        return block if block.channels else None, missing
+                missing = max(listed - len(block), 0)
+        return block if len(block) else None, missing
 
     # --- iteration -------------------------------------------------------------------------------
 
@@ -448,7 +448,7 @@ class McapFile:
                         raise CorruptRecord(f"message record too short ({length} bytes)", pos)
                     channel_id, _, log_time, _ = MESSAGE_FIELDS.unpack_from(content)
                     if (channel_ids is None or channel_id in channel_ids) and lo <= log_time < hi:
-                        yield Block(content, pos, False, [channel_id], [log_time], [MESSAGE_PREFIX], [length], [0])
+                        yield Block.of(content, pos, False, [(channel_id, log_time, MESSAGE_PREFIX, length, 0)])
                 elif op in (Op.SCHEMA, Op.CHANNEL):
                     self._register(op, self._read(pos + RECORD_HEADER.size, length))
             except _ERRORS as e:
