@@ -142,14 +142,15 @@ def gram_into(J, G):
 
 @kernel
 def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, reach, applies, thresholds,
-                  J, T, S, Sv, Sw, M, measures, classes, singular):
+                  linear_angular, J, T, S, Sv, Sw, M, measures, classes, singular):
     """Singularity metrics of a batch Q (N, n) (SingularityAnalyzer.metrics), in blocks of JACOBI_BLOCK configurations.
 
     Per configuration i: base-frame Jacobian J[i] (6, n) and tool pose T[i] (3, 4) (chain.jacobian_batch's
     arithmetic); G = J J^T; the task singular values S[i] from the eigenvalues of its Gram matrix (task_gram_into)
-    and those of J_v, J_w, Sv[i], Sw[i], from the eigenvalues of G's diagonal 3x3 blocks, all by
-    jacobi_eigenvalues_block over the block of configurations; M[i] (3, 5) their metrics_into (task, linear,
-    angular; generic ranks ``ranks``, rank tolerance GRAM_RANK_RTOL s_1); singular[i]: the task's s_r <=
+    and, with ``linear_angular``, those of J_v, J_w, Sv[i], Sw[i], from the eigenvalues of G's diagonal 3x3 blocks
+    (else Sv, Sw and M[:, 1:] are not written), all by jacobi_eigenvalues_block over the block of configurations;
+    M[i] (3, 5) their metrics_into (task, linear, angular; generic ranks ``ranks``, rank tolerance GRAM_RANK_RTOL
+    s_1); singular[i]: the task's s_r <=
     thresholds[0]; measures[i] (3,), classes[i] (3,) as class_measures_into, classes_into (thresholds[1]).
     """
     n, N, k, kb = chain.shape[0], Q.shape[0], S.shape[1], Sv.shape[1]
@@ -180,12 +181,15 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
                 for b in range(a, 3):
                     B[a, b, c], B[a, b, JACOBI_BLOCK + c] = G[a, b], G[3 + a, 3 + b]
         jacobi_eigenvalues_block(A, k, rotation)
-        jacobi_eigenvalues_block(B, 3, rotation_b)
+        if linear_angular:
+            jacobi_eigenvalues_block(B, 3, rotation_b)
         for c in range(size):
             i = start + c
             descending_diagonal_into(A, k, c, S[i])
             _roots_into(S[i], k)
             for X, lane, row in ((Sv, c, 1), (Sw, JACOBI_BLOCK + c, 2)):
+                if not linear_angular:
+                    break
                 descending_diagonal_into(B, 3, lane, e)
                 _roots_into(e, kb)
                 for a in range(kb):
@@ -223,7 +227,8 @@ class Analysis:
 
 @dataclass(frozen=True, eq=False)
 class BatchAnalysis:
-    """A batch (N, n): metrics, linear, angular with (N, ...) arrays; singular (N,) bool; measures and classes:
+    """A batch (N, n): metrics, linear, angular with (N, ...) arrays (linear and angular None when they were left out,
+    ``metrics_and_jacobians``); singular (N,) bool; measures and classes:
     class name -> (N,) values and (N,) bool (the class holds at a singular configuration)."""
 
     task: tuple
@@ -333,9 +338,11 @@ class SingularityAnalyzer:
         Singular values come from the Gram matrices: rank tolerance GRAM_RANK_RTOL s1."""
         return self.metrics_and_jacobians(q)[0]
 
-    def metrics_and_jacobians(self, q):
+    def metrics_and_jacobians(self, q, linear_angular=True):
         """(BatchAnalysis, J, T) of configurations (N, n): ``metrics`` and the base-frame Jacobians J (N, 6, n) at the
-        tool origin and the tool poses T (N, 3, 4) (top rows [R | p]) it computed them from."""
+        tool origin and the tool poses T (N, 3, 4) (top rows [R | p]) it computed them from. ``linear_angular``
+        False leaves out the metrics of J_v and J_w (BatchAnalysis.linear and .angular None), a tenth of the work;
+        the others are the same to the bit."""
         q = self.robot.check_q(q)
         if q.ndim != 2:
             raise VelkinError(f"q: expected a batch (N, {self.robot.n}), got shape {q.shape}; use analyze() for one")
@@ -351,16 +358,16 @@ class SingularityAnalyzer:
         def run(part):
             batch_metrics(
                 self.robot.chain, q[part], self._link, self._target, self._task_rows, self._ranks, wrist, elbow,
-                shoulder, reach, applies, self._thresholds, J[part], T[part], S[part], Sv[part], Sw[part], M[part],
-                measures[part], classes[part], singular[part],
+                shoulder, reach, applies, self._thresholds, bool(linear_angular), J[part], T[part], S[part], Sv[part],
+                Sw[part], M[part], measures[part], classes[part], singular[part],
             )
 
         in_chunks(run, N)
         batch = BatchAnalysis(
             tuple(ROWS[i] for i in st.task),
             metrics_from_table(S, M[:, 0]),
-            metrics_from_table(Sv, M[:, 1]),
-            metrics_from_table(Sw, M[:, 2]),
+            metrics_from_table(Sv, M[:, 1]) if linear_angular else None,
+            metrics_from_table(Sw, M[:, 2]) if linear_angular else None,
             singular,
             self._by_class(measures),
             self._by_class(classes),
