@@ -1,5 +1,5 @@
-"""python -m velkin_core.warmup: every part warmed, in one process or in --jobs processes with a last pass that
-finds the cache complete."""
+"""python -m velkin_core.warmup: every part warmed, in one process or by a pool of --jobs processes that takes every
+piece once, with a last pass that finds the cache complete."""
 
 import subprocess
 import sys
@@ -9,8 +9,9 @@ import pytest
 from velkin_core import warmup
 
 
-def test_the_jobs_take_every_part_once():
-    assert sorted(warmup._BY_COST) == sorted(warmup.PARTS)
+def test_the_jobs_take_every_piece_of_every_part_once():
+    pieces = [piece for part in warmup.PARTS.values() for piece in part]
+    assert len(warmup._BY_COST) == len(set(pieces)) == len(pieces) and set(warmup._BY_COST) == set(pieces)
 
 
 def test_jobs_below_one_is_refused(capsys):
@@ -24,6 +25,6 @@ def test_two_jobs_leave_a_cache_the_last_pass_finds_complete():
     assert done.returncode == 0, done.stderr
     lines = done.stderr.strip().splitlines()
     assert sorted(line.split("(")[1].split(")")[0] for line in lines[:-1]) == sorted(
-        ",".join(warmup._BY_COST[k::2]) for k in range(2))
+        warmup._piece_name(piece) for piece in warmup._BY_COST)
     assert lines[-1].startswith("velkin_core: kernels compiled and cached in ")
     assert lines[-1].endswith("2 processes, then 0 compiled by the last pass")

@@ -4,16 +4,19 @@
 the nodes call ``warm_up(robot)`` before they create their subscriptions. Kernels are compiled per
 argument types, not per robot, so warming up on one built-in robot serves every robot.
 
-``python -m velkin_core.warmup --jobs N`` compiles the parts in N processes at once (a cold cache on N cores in a
-fraction of the time). numba rewrites a kernel's cache index without a lock, so an overload that two processes save
-at the same moment can drop out of the index: a last pass in a fresh process (this one) loads every part and compiles
+``python -m velkin_core.warmup --jobs N`` compiles the pieces of the parts (``_BY_COST``) in a pool of N processes
+(a cold cache on N cores in a fraction of the time): each process takes the next piece as it finishes one, in an
+order that compiles the kernels several parts share (the Jacobians, the dynamics workspace) once, before the pieces
+that load them. numba rewrites a kernel's cache index without a lock, so an overload that two processes save at the
+same moment can drop out of the index: a last pass in a fresh process (this one) loads every part and compiles
 whatever is missing, so the cache ends complete either way.
 """
 
 import argparse
-import subprocess
+import multiprocessing
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -21,14 +24,19 @@ import numpy as np
 def warm_up(robot=None, parts=None):
     """Run each hot path of ``parts`` (names of PARTS, default: all) once on ``robot`` (default: the built-in
     ur5e); returns the seconds it took."""
+    return _warm_pieces([piece for name in (PARTS if parts is None else parts) for piece in PARTS[name]], robot)
+
+
+def _warm_pieces(pieces, robot=None):
+    """Run each warm-up function of ``pieces`` once on ``robot`` (default: the built-in ur5e); returns the seconds."""
     from .loader import load_robot
 
     start = time.perf_counter()
     robot = load_robot("ur5e") if robot is None else robot
     q = np.zeros(robot.n)
     Q = np.zeros((2, robot.n))
-    for name in PARTS if parts is None else parts:
-        PARTS[name](robot, q, Q)
+    for piece in pieces:
+        piece(robot, q, Q)
     return time.perf_counter() - start
 
 
@@ -45,20 +53,35 @@ def _warm_kinematics(robot, q, Q):
     fk(robot, q), fk(robot, q, robot.tip), fk(robot, Q), link_poses(robot, q), link_poses(robot, Q)
 
 
-def _warm_dynamics(robot, q, Q):
-    """J_dot, J^T F and, if every link has inertia, RNEA, g, M and C: workspace entry points, compiled single and batch paths."""
-    from .dynamics import DynamicsWorkspace, coriolis_matrix, coriolis_torques, gravity_torques, mass_matrix, rnea
+def _warm_jacobian_dot_and_statics(robot, q, Q):
+    """J_dot and J^T F (single and batch paths)."""
     from .jdot import jacobian_dot
     from .statics import joint_torques
 
     F = np.zeros(6)
     jacobian_dot(robot, q, q), jacobian_dot(robot, Q, Q), joint_torques(robot, q, F), joint_torques(robot, Q, F)
+
+
+def _warm_rigid_body(robot, q, Q):
+    """If every link has inertia, RNEA, g, M and C of one configuration: the workspace entry points (compiled when a
+    DynamicsWorkspace is made, as every batch call makes one too) and the checked (non-specialized) single path."""
+    from .dynamics import DynamicsWorkspace, coriolis_matrix, coriolis_torques, gravity_torques, mass_matrix, rnea
+
     if any(j.inertial is None for j in robot.joints):
         return
     ws = DynamicsWorkspace(robot)
     ws.rnea(q, q, q), ws.gravity_torques(q), ws.mass_matrix(q), coriolis_torques(robot, q, q, ws)
-    for x in (list(q), Q):  # the checked (non-specialized) single path and the batches
-        rnea(robot, x, x, x, wrench=F), gravity_torques(robot, x), mass_matrix(robot, x), coriolis_matrix(robot, x, x)
+    x = list(q)
+    rnea(robot, x, x, x, wrench=np.zeros(6)), gravity_torques(robot, x), mass_matrix(robot, x), coriolis_matrix(robot, x, x)
+
+
+def _warm_rigid_body_batches(robot, q, Q):
+    """If every link has inertia, the batches of RNEA, g, M and C."""
+    from .dynamics import coriolis_matrix, gravity_torques, mass_matrix, rnea
+
+    if any(j.inertial is None for j in robot.joints):
+        return
+    rnea(robot, Q, Q, Q, wrench=np.zeros(6)), gravity_torques(robot, Q), mass_matrix(robot, Q), coriolis_matrix(robot, Q, Q)
 
 
 def _warm_singularity(robot, q, Q):
@@ -96,13 +119,31 @@ def _warm_smoothing(robot, q, Q):
     approach_scale(ones, ones, ones, ones, 0.01)
 
 
-#: The hot paths by area, as the nodes name the ones they use.
-PARTS = {"kinematics": _warm_kinematics, "dynamics": _warm_dynamics, "singularity": _warm_singularity, "resolver": _warm_resolver,
-         "smoothing": _warm_smoothing}
+#: The hot paths by area, as the nodes name the ones they use: each the pieces that warm it.
+PARTS = {"kinematics": (_warm_kinematics,),
+         "dynamics": (_warm_jacobian_dot_and_statics, _warm_rigid_body, _warm_rigid_body_batches),
+         "singularity": (_warm_singularity,), "resolver": (_warm_resolver,), "smoothing": (_warm_smoothing,)}
 
 
-#: The parts in the order the processes of ``--jobs`` take them, the slowest to compile first.
-_BY_COST = ("resolver", "dynamics", "singularity", "kinematics", "smoothing")
+#: Every piece of PARTS once, in the order the processes of ``--jobs`` take them: the longest first (seconds of each in
+#: a pool of 2 on a cold cache: resolver 29 with the kernels it shares cached, rigid body 24, batches 17, singularity
+#: 15, kinematics 12, J_dot and J^T F 6, smoothing 3), except that kinematics (the Jacobians nearly every other piece
+#: calls) and the rigid body (its DynamicsWorkspace, which the batches make too) come before the pieces that load their
+#: kernels, so that no two processes compile those at once.
+_BY_COST = (_warm_kinematics, _warm_rigid_body, _warm_resolver, _warm_rigid_body_batches, _warm_singularity,
+            _warm_jacobian_dot_and_statics, _warm_smoothing)
+
+
+def _piece_name(piece):
+    """The part a piece belongs to and, if the part has several, which piece it is: "dynamics: rigid_body_batches"."""
+    part = next(name for name, pieces in PARTS.items() if piece in pieces)
+    return part if len(PARTS[part]) == 1 else f"{part}: {piece.__name__.removeprefix('_warm_')}"
+
+
+def _warm_piece(index):
+    """In a pool process: warm ``_BY_COST[index]``; returns the line that says how long it took."""
+    seconds = _warm_pieces([_BY_COST[index]])
+    return f"velkin_core: kernels ({_piece_name(_BY_COST[index])}) compiled and cached in {seconds:.1f} s"
 
 
 def main(argv=None):
@@ -114,11 +155,10 @@ def main(argv=None):
     if args.jobs < 1:
         ap.error(f"--jobs: expected a number >= 1, got {args.jobs}")
     start = time.perf_counter()
-    if args.jobs > 1:
-        groups = [",".join(_BY_COST[k :: args.jobs]) for k in range(min(args.jobs, len(_BY_COST)))]
-        workers = [subprocess.Popen([sys.executable, "-m", "velkin_core.warmup", "--parts", g]) for g in groups]
-        if any(w.wait() != 0 for w in workers):
-            sys.exit("velkin_core: a warm-up process failed")
+    if args.jobs > 1:  # forked before this process imports numba; a process that dies fails the warm-up
+        with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+            for done in as_completed([pool.submit(_warm_piece, k) for k in range(len(_BY_COST))]):
+                print(done.result(), file=sys.stderr)
     from .jit import compilations
 
     parts = None if args.parts is None else args.parts.split(",")
