@@ -4,7 +4,16 @@
 
 VENV := .venv
 PYTHON := $(VENV)/bin/python
+PIP := $(PYTHON) -m pip
 PACKAGES := velkin_core velkin_msgs_adapters velkin_nodes
+# The venv with pip as requirements.txt pins it.
+PIP_STAMP := $(VENV)/.velkin-pip-stamp
+# What the kernel warm-up imports (velkin_core's requirements), installed first.
+CORE_STAMP := $(VENV)/.velkin-core-stamp
+CORE_PINS := ^(numpy|numba|llvmlite|PyYAML)==
+CORE_MODULES := numpy numba llvmlite yaml _yaml
+# Every other pin of requirements.txt.
+PINS_STAMP := $(VENV)/.velkin-pins-stamp
 # Re-run the install when the pins or any package's metadata change.
 SETUP_STAMP := $(VENV)/.velkin-setup-stamp
 # Install the tests' and the benchmarks' pins when they (or the runtime pins) change.
@@ -21,23 +30,49 @@ export ROS_DOMAIN_ID ?= 42
 
 .PHONY: setup test-setup test demo bench clean
 
-setup: $(KERNELS_STAMP)
+# Two chains at once (-j2): the kernel warm-up (one process per core) compiles as soon as numba is installed, while
+# pip installs, byte-compiles and checks the other pins and the packages.
+setup:
+	+@$(MAKE) --no-print-directory -j2 $(SETUP_STAMP) $(KERNELS_STAMP)
 
-# pip byte-compiles what it installs: where PYTHONDONTWRITEBYTECODE is set (as on these machines) Python would
-# otherwise compile every module it imports again in every process, numba's and rclpy's included.
+# pip as pinned (a recent pip finds the pins' files in half the time), put in the new venv by the system's pip where
+# it has one (without it, by ensurepip, then upgraded).
+$(PIP_STAMP): requirements.txt
+	test -x $(PYTHON) || python3 -m venv --without-pip $(VENV)
+	$(PIP) --version >/dev/null 2>&1 || python3 -m pip --python $(PYTHON) install $$(grep -E '^pip==' requirements.txt) || $(PYTHON) -m ensurepip
+	$(PIP) install $$(grep -E '^pip==' requirements.txt)
+	touch $@
+
+# Both pip calls install exactly the pins they are given, no dependencies (--no-deps): requirements.txt pins every
+# package it needs (`pip check` below and tests/test_requirements.py hold it to that), so the two can run at once.
+# Everything installed is byte-compiled: where PYTHONDONTWRITEBYTECODE is set (as on these machines) Python would
+# otherwise compile every module it imports again in every process, numba's and rclpy's included. compileall does it
+# (one process per core; the core pins at once, as the warm-up imports them), except the packages' own test suites
+# (numba's, numpy's, dask's, ...: a quarter of the source, never imported by velkin).
+SITE_PACKAGES = $(shell $(PYTHON) -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
+COMPILE := $(PYTHON) -m compileall -q -j0 -x '/site-packages/.+/tests?/'
+$(CORE_STAMP): $(PIP_STAMP)
+	$(PIP) install --no-deps --no-compile $$(grep -E '$(CORE_PINS)' requirements.txt)
+	$(COMPILE) $(addprefix $(SITE_PACKAGES)/,$(CORE_MODULES))
+	touch $@
+
+$(PINS_STAMP): $(PIP_STAMP)
+	$(PIP) install --no-deps --no-compile $$(grep -v -E '^(#|$$)|$(CORE_PINS)' requirements.txt)
+	touch $@
+
 # Editable installs as PEP 660 wheels put the console scripts in .venv/bin. Without
 # --use-pep517 pip would run `setup.py develop`, which obeys setup.cfg's ROS-layout
 # script_dir and hides them in .venv/lib/<pkg>/.
-
-$(SETUP_STAMP): $(SETUP_INPUTS)
-	test -x $(PYTHON) || python3 -m venv $(VENV)
-	$(PYTHON) -m pip install -r requirements.txt
-	$(PYTHON) -m pip install --use-pep517 --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
+$(SETUP_STAMP): $(SETUP_INPUTS) $(CORE_STAMP) $(PINS_STAMP)
+	$(COMPILE) $(VENV)
+	$(PIP) install --use-pep517 --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
+	$(PIP) check
 	touch $@
 
-# One warm-up process per core: a cold cache compiles in about 1/cores of the time (velkin_core/warmup.py).
-$(KERNELS_STAMP): $(SETUP_STAMP) $(wildcard src/velkin_core/velkin_core/*.py)
-	$(PYTHON) -m velkin_core.warmup --jobs $(shell nproc 2>/dev/null || echo 1)
+# The warm-up runs on the sources (it needs velkin_core and the core pins only), one process per core: a cold cache
+# compiles in about 1/cores of the time (velkin_core/warmup.py).
+$(KERNELS_STAMP): $(CORE_STAMP) $(wildcard src/velkin_core/velkin_core/*.py)
+	PYTHONPATH=$(CURDIR)/src/velkin_core $(PYTHON) -m velkin_core.warmup --jobs $(shell nproc 2>/dev/null || echo 1)
 	touch $@
 
 # Both files in one pip call, so that pip checks the test pins against the runtime ones (installed: no-ops).
@@ -45,7 +80,9 @@ $(TEST_STAMP): requirements-test.txt $(SETUP_STAMP)
 	$(PYTHON) -m pip install -r requirements.txt -r requirements-test.txt
 	touch $@
 
-test-setup: setup $(TEST_STAMP)
+# After setup, in a make of its own: even under make -j, setup's two chains are the only ones that install the pins.
+test-setup: setup
+	+@$(MAKE) --no-print-directory $(TEST_STAMP)
 
 test: test-setup
 	$(PYTHON) -m pytest
