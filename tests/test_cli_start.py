@@ -82,6 +82,7 @@ def test_analyze_of_one_bag_loads_no_rclpy_no_dask_and_no_plotting_without_out()
         (["jacobian", "--robot", "ur5e", "--q", Q], 0),
         (["jacobian", "--robot", "ur5e", "--q", "1,2"], 2),
         (["bag", "info", BAG, "--json"], 0),
+        (["analyze", BAG, "--robot", "ur5e", "--json", "--quiet"], 0),
     ],
 )
 def test_main_returns_with_the_collector_as_the_caller_had_it(capsys, argv, status):

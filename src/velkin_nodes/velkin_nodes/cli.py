@@ -21,6 +21,10 @@ COMMANDS = ("jacobian", "fk", "resolve", "torque", "trajectory", "analyze", "tel
 # Commands that compute one answer, print it and end: start-up (numba and the kernels it loads) is most of their time,
 # they make almost no garbage (the cyclic collector stays off while they run) and they leave without a teardown (main).
 ONE_SHOT = frozenset({"jacobian", "fk", "resolve", "torque", "trajectory"})
+# Commands that load numba while they run and make no cyclic garbage after that: the collector stays off for them too
+# (two full collections of numba's objects took 54 ms of `velkin analyze`'s start-up; a 300,000-message analysis left
+# no cyclic garbage). A fleet analysis turns it on again (commands.analyze: Dask's client makes cycles).
+UNCOLLECTED = ONE_SHOT | {"analyze"}
 # One-shot commands that evaluate their formulas at one configuration: as the program, they interpret the kernels
 # rather than import numba and load machine code (velkin_core.jit.interpret_kernels), several times quicker.
 INTERPRETED = frozenset({"jacobian", "fk", "torque"})
@@ -63,7 +67,7 @@ def main(argv=None):
     """Run `velkin ARGV` (default: this program's arguments); the exit status.
 
     Start-up imports many long-lived objects (numba's) and makes little garbage, so the cyclic collector is off until
-    the command runs, and for the one-shot commands until they end (the collector's state is restored on return).
+    the command runs, and for the commands of UNCOLLECTED until they end (the collector's state is restored on return).
     When ``argv`` is None the process ends after this call: the commands of INTERPRETED interpret the kernels, and a
     one-shot command (or a run that set ``args.nothing_to_close``) ends it here (``leave``).
     """
@@ -72,7 +76,7 @@ def main(argv=None):
     try:
         argv = join_negative_values(sys.argv[1:] if program else list(argv))
         args = build_parser(command_of(argv)).parse_args(argv)
-        if collecting and args.command not in ONE_SHOT:
+        if collecting and args.command not in UNCOLLECTED:
             gc.enable()
         if program and args.command in INTERPRETED:
             from velkin_core.jit import interpret_kernels
@@ -84,8 +88,7 @@ def main(argv=None):
             print(f"velkin {args.command}: error: {e}", file=sys.stderr)
             status = 2
     finally:
-        if collecting:
-            gc.enable()
+        (gc.enable if collecting else gc.disable)()
     if program and (args.command in ONE_SHOT or getattr(args, "nothing_to_close", False)):
         leave(status)
     return status

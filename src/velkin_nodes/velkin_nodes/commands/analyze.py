@@ -6,6 +6,7 @@ run as one fleet job on Dask (analysis.fleet, imported only then). The analysis 
 velkin_nodes.analysis.
 """
 
+import gc
 import sys
 
 from velkin_core.conventions import RECORDING_LIMIT_MARGIN, RECORDING_SIGMA_THRESHOLD
@@ -99,6 +100,7 @@ def run(args):
     if len(paths) > 1:
         from ..analysis.fleet import run_fleet
 
+        gc.enable()  # off while one bag is analysed (cli.UNCOLLECTED); Dask's client makes cyclic garbage
         return run_fleet(paths, robot, options, args)
     if args.workers is not None or args.scheduler or args.tls_ca_file or args.tls_cert or args.tls_key:
         print("velkin analyze: note: one bag is analysed in this process; --workers/--scheduler/--tls-* unused", file=sys.stderr)
