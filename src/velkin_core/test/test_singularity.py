@@ -288,22 +288,25 @@ def test_large_batches_run_in_chunks_with_the_same_result():
     assert whole.singular.shape == (10_000,)
 
 
-@pytest.mark.parametrize("name", ["ur5e", "panda", "planar2r"])
-def test_leaving_out_the_linear_and_angular_metrics_changes_nothing_else(name):
-    """metrics_and_jacobians(q, linear_angular=False), as the recording analysis calls it, skips J_v's and J_w's
-    eigenvalues: the task metrics, classes, measures, Jacobians and poses are the same bytes."""
+@pytest.mark.parametrize("name", ["ur5e", "panda", "planar2r", "stanford"])
+def test_task_only_metrics_leave_out_nothing_the_task_needs(name):
+    """metrics_and_jacobians(q, task_only=True), as the recording analysis calls it, skips J_v's and J_w's
+    eigenvalues and the class measures of regular configurations: the task metrics, singular flags, classes,
+    Jacobians and poses are the same bytes, and so are the measures of the singular configurations."""
     a = analyzer(name)
     known = [q for n, q, *_ in KNOWN_SINGULARITIES if n == name]
     Q = np.vstack([RNG.uniform(-PI, PI, (300, a.robot.n))] + [np.array(known)] * bool(known))
     full, J, T = a.metrics_and_jacobians(Q)
-    task, J2, T2 = a.metrics_and_jacobians(Q, linear_angular=False)
+    task, J2, T2 = a.metrics_and_jacobians(Q, task_only=True)
     assert full.linear is not None and task.linear is None and task.angular is None
     for field in ("singular_values", "manipulability", "sigma_min", "condition_number"):
         assert getattr(task.metrics, field).tobytes() == getattr(full.metrics, field).tobytes(), field
     assert J2.tobytes() == J.tobytes() and T2.tobytes() == T.tobytes()
-    assert np.array_equal(task.singular, full.singular)
+    assert np.array_equal(task.singular, full.singular) and (not known or task.singular.any())
     for c in full.classes:
-        assert np.array_equal(task.classes[c], full.classes[c]) and task.measures[c].tobytes() == full.measures[c].tobytes()
+        assert np.array_equal(task.classes[c], full.classes[c])
+        assert task.measures[c][full.singular].tobytes() == full.measures[c][full.singular].tobytes()
+        assert np.isnan(task.measures[c][~full.singular]).all()
 
 
 @pytest.mark.parametrize("seed", range(8))

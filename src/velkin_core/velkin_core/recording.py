@@ -367,7 +367,7 @@ class RecordingAnalyzer:
         s = slice(a, b)
         t, q, qd, qdd = tW[s], W["q"][s], qd_all[s], qdd_all[s]
         self._measured += int(measured[s].all(axis=1).sum())
-        batch, J, T = self._analyzer.metrics_and_jacobians(q, linear_angular=False)
+        batch, J, T = self._analyzer.metrics_and_jacobians(q, task_only=True)
         p = np.ascontiguousarray(T[:, :, 3])
         m = batch.metrics
         if self._on_metrics is not None:

@@ -142,16 +142,17 @@ def gram_into(J, G):
 
 @kernel
 def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, reach, applies, thresholds,
-                  linear_angular, J, T, S, Sv, Sw, M, measures, classes, singular):
+                  task_only, J, T, S, Sv, Sw, M, measures, classes, singular):
     """Singularity metrics of a batch Q (N, n) (SingularityAnalyzer.metrics), in blocks of JACOBI_BLOCK configurations.
 
     Per configuration i: base-frame Jacobian J[i] (6, n) and tool pose T[i] (3, 4) (chain.jacobian_batch's
     arithmetic); G = J J^T; the task singular values S[i] from the eigenvalues of its Gram matrix (task_gram_into)
-    and, with ``linear_angular``, those of J_v, J_w, Sv[i], Sw[i], from the eigenvalues of G's diagonal 3x3 blocks
-    (else Sv, Sw and M[:, 1:] are not written), all by jacobi_eigenvalues_block over the block of configurations;
-    M[i] (3, 5) their metrics_into (task, linear, angular; generic ranks ``ranks``, rank tolerance GRAM_RANK_RTOL
-    s_1); singular[i]: the task's s_r <=
-    thresholds[0]; measures[i] (3,), classes[i] (3,) as class_measures_into, classes_into (thresholds[1]).
+    and those of J_v, J_w, Sv[i], Sw[i], from the eigenvalues of G's diagonal 3x3 blocks, all by
+    jacobi_eigenvalues_block over the block of configurations; M[i] (3, 5) their metrics_into (task, linear, angular;
+    generic ranks ``ranks``, rank tolerance GRAM_RANK_RTOL s_1); singular[i]: the task's s_r <= thresholds[0];
+    measures[i] (3,), classes[i] (3,) as class_measures_into, classes_into (thresholds[1]). With ``task_only``, Sv, Sw
+    and M[:, 1:] are not written, nor the measures of a configuration that is not singular (its classes hold there
+    only).
     """
     n, N, k, kb = chain.shape[0], Q.shape[0], S.shape[1], Sv.shape[1]
     poses, G, e = np.empty((n, 3, 4)), np.empty((6, 6)), np.empty(3)
@@ -181,14 +182,14 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
                 for b in range(a, 3):
                     B[a, b, c], B[a, b, JACOBI_BLOCK + c] = G[a, b], G[3 + a, 3 + b]
         jacobi_eigenvalues_block(A, k, rotation)
-        if linear_angular:
+        if not task_only:
             jacobi_eigenvalues_block(B, 3, rotation_b)
         for c in range(size):
             i = start + c
             descending_diagonal_into(A, k, c, S[i])
             _roots_into(S[i], k)
             for X, lane, row in ((Sv, c, 1), (Sw, JACOBI_BLOCK + c, 2)):
-                if not linear_angular:
+                if task_only:
                     break
                 descending_diagonal_into(B, 3, lane, e)
                 _roots_into(e, kb)
@@ -197,7 +198,7 @@ def batch_metrics(chain, Q, link, target, rows, ranks, wrist, elbow, shoulder, r
                 metrics_into(X[i], ranks[row], GRAM_RANK_RTOL * X[i, 0], M[i, row])
             metrics_into(S[i], ranks[0], GRAM_RANK_RTOL * S[i, 0], M[i, 0])
             singular[i] = S[i, ranks[0] - 1] <= thresholds[0]
-            if any_class:
+            if any_class and (singular[i] or not task_only):
                 p[0], p[1], p[2] = T[i, 0, 3], T[i, 1, 3], T[i, 2, 3]
                 class_measures_into(J[i], p, wrist, elbow, shoulder, reach, z, o, scratch, measures[i])
                 classes_into(measures[i], applies, singular[i], thresholds[1], classes[i])
@@ -227,8 +228,8 @@ class Analysis:
 
 @dataclass(frozen=True, eq=False)
 class BatchAnalysis:
-    """A batch (N, n): metrics, linear, angular with (N, ...) arrays (linear and angular None when they were left out,
-    ``metrics_and_jacobians``); singular (N,) bool; measures and classes:
+    """A batch (N, n): metrics, linear, angular with (N, ...) arrays (linear and angular None when they were left out:
+    ``metrics_and_jacobians(task_only=True)``); singular (N,) bool; measures and classes:
     class name -> (N,) values and (N,) bool (the class holds at a singular configuration)."""
 
     task: tuple
@@ -338,11 +339,12 @@ class SingularityAnalyzer:
         Singular values come from the Gram matrices: rank tolerance GRAM_RANK_RTOL s1."""
         return self.metrics_and_jacobians(q)[0]
 
-    def metrics_and_jacobians(self, q, linear_angular=True):
+    def metrics_and_jacobians(self, q, task_only=False):
         """(BatchAnalysis, J, T) of configurations (N, n): ``metrics`` and the base-frame Jacobians J (N, 6, n) at the
-        tool origin and the tool poses T (N, 3, 4) (top rows [R | p]) it computed them from. ``linear_angular``
-        False leaves out the metrics of J_v and J_w (BatchAnalysis.linear and .angular None), a tenth of the work;
-        the others are the same to the bit."""
+        tool origin and the tool poses T (N, 3, 4) (top rows [R | p]) it computed them from. ``task_only`` leaves
+        out what the task's singularities do not need, a fifth of the work: the metrics of J_v and J_w
+        (BatchAnalysis.linear and .angular None) and the class measures of configurations that are not singular
+        (NaN); the rest, the classes included, is the same to the bit."""
         q = self.robot.check_q(q)
         if q.ndim != 2:
             raise VelkinError(f"q: expected a batch (N, {self.robot.n}), got shape {q.shape}; use analyze() for one")
@@ -358,7 +360,7 @@ class SingularityAnalyzer:
         def run(part):
             batch_metrics(
                 self.robot.chain, q[part], self._link, self._target, self._task_rows, self._ranks, wrist, elbow,
-                shoulder, reach, applies, self._thresholds, bool(linear_angular), J[part], T[part], S[part], Sv[part],
+                shoulder, reach, applies, self._thresholds, bool(task_only), J[part], T[part], S[part], Sv[part],
                 Sw[part], M[part], measures[part], classes[part], singular[part],
             )
 
@@ -366,8 +368,8 @@ class SingularityAnalyzer:
         batch = BatchAnalysis(
             tuple(ROWS[i] for i in st.task),
             metrics_from_table(S, M[:, 0]),
-            metrics_from_table(Sv, M[:, 1]) if linear_angular else None,
-            metrics_from_table(Sw, M[:, 2]) if linear_angular else None,
+            None if task_only else metrics_from_table(Sv, M[:, 1]),
+            None if task_only else metrics_from_table(Sw, M[:, 2]),
             singular,
             self._by_class(measures),
             self._by_class(classes),
