@@ -221,6 +221,23 @@ def test_metrics_of_each_sample_do_not_depend_on_the_chunking_bit_for_bit():
             assert getattr(many_summary.series, name).tobytes() == getattr(one_summary.series, name).tobytes()
 
 
+def test_column_major_input_is_analysed_alike_in_the_c_ordered_kernels():
+    """Arrays in any memory order (a Fortran-ordered q, say) give the same summary, and the kernels only ever see
+    C-ordered rows (the layout the warm-up compiles: another one would compile at run time): the analyzer copies."""
+    from velkin_core import recording
+
+    t, q = wrist_crossing(500, 1.0)
+    effort = np.ones_like(q)
+    summaries = []
+    for order in ("C", "F"):
+        a = RecordingAnalyzer(UR5E)
+        a.add(t, np.asarray(q, order=order), effort=np.asarray(effort, order=order))  # analyse() would copy them
+        summaries.append(a.finish().to_dict())
+    assert_same(summaries[1], summaries[0])
+    layouts = {arg.layout for sig in recording.joint_watch_into.signatures for arg in sig if hasattr(arg, "layout")}
+    assert layouts == {"C"}, layouts
+
+
 def test_envelope_keeps_extremes_within_its_capacity():
     rng = np.random.default_rng(1)
     x = rng.normal(size=(10_007, 2))

@@ -320,12 +320,12 @@ class RecordingAnalyzer:
         n = self.robot.n
         t = np.asarray(t, dtype=float).reshape(-1)
         N = t.size
-        q = np.asarray(q, dtype=float)
+        q = np.ascontiguousarray(q, dtype=float)  # the kernels take C-ordered rows (and are compiled for them)
         if q.shape != (N, n):
             raise VelkinError(f"q: expected shape ({N}, {n}) for joints {list(self.robot.joint_names)}, got {q.shape}")
         cols = {"t": t, "q": q}
         for name, x, width in (("qdot", qdot, n), ("effort", effort, n), ("wrench", wrench, 6)):
-            x = np.full((N, width), np.nan) if x is None else np.asarray(x, dtype=float)
+            x = np.full((N, width), np.nan) if x is None else np.ascontiguousarray(x, dtype=float)
             if x.shape != (N, width):
                 raise VelkinError(f"{name}: expected shape ({N}, {width}), got {x.shape}")
             cols[name] = x
