@@ -263,7 +263,7 @@ class RecordingAnalyzer:
         self._band = self.limit_margin * np.where(np.isfinite(span), span, 0.0)  # no band beside a missing limit
         self._vscale = np.where(np.isfinite(robot.velocity_limits), robot.velocity_limits, 1.0)
         self._pending = None
-        self._buffers = {}
+        self._watched = np.empty(0)  # joint_watch_into's output, kept for the next chunks (_finalise)
         self._ctx = 0
         self._count = 0
         self._t_first = self._t_last = float("nan")
@@ -383,7 +383,10 @@ class RecordingAnalyzer:
         tool_motion_into(J, T, np.ascontiguousarray(qd), F, self.wrench_frame == "tool", speed, angular_speed, tau)
         effort = W["effort"][s]
         self._effort_samples += int(np.isfinite(effort).all(axis=1).sum())
-        watched = self._buffer("watched", (len(WATCHED), len(t), robot.n))
+        size = len(WATCHED) * len(t) * robot.n
+        if self._watched.size < size:  # else reused: fresh memory for every chunk costs a page fault per 4 KiB
+            self._watched = np.empty(size)
+        watched = self._watched[:size].reshape(len(WATCHED), len(t), robot.n)
         joint_watch_into(q, qd, qdd, effort, tau, jump_v[s], jump_a[s], dt_c[s], robot.lower, robot.upper, watched)
         w = dict(zip(WATCHED, watched))
         pk = self._peaks
@@ -427,15 +430,6 @@ class RecordingAnalyzer:
             self._t_first = float(t[0])
         self._t_last = float(t[-1])
         self._count += t.size
-
-    def _buffer(self, name, shape):
-        """A C-contiguous array of ``shape`` in the analyzer's own memory, kept and reused from chunk to chunk (its
-        values are the caller's to write): fresh memory for every chunk would cost a page fault per 4 KiB."""
-        size = math.prod(shape)
-        buffer = self._buffers.get(name)
-        if buffer is None or buffer.size < size:
-            buffer = self._buffers[name] = np.empty(size)
-        return buffer[:size].reshape(shape)
 
     def _summary(self):
         robot, names, pk = self.robot, self.robot.joint_names, self._peaks

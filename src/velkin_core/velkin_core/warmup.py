@@ -62,12 +62,17 @@ def _warm_jacobian_dot_and_statics(robot, q, Q):
     jacobian_dot(robot, q, q), jacobian_dot(robot, Q, Q), joint_torques(robot, q, F), joint_torques(robot, Q, F)
 
 
+def _has_inertia(robot):
+    """Whether every link has an inertia, as RNEA, g, M and C need."""
+    return all(j.inertial is not None for j in robot.joints)
+
+
 def _warm_rigid_body(robot, q, Q):
     """If every link has inertia, RNEA, g, M and C of one configuration: the workspace entry points (compiled when a
     DynamicsWorkspace is made, as every batch call makes one too) and the checked (non-specialized) single path."""
     from .dynamics import DynamicsWorkspace, coriolis_matrix, coriolis_torques, gravity_torques, mass_matrix, rnea
 
-    if any(j.inertial is None for j in robot.joints):
+    if not _has_inertia(robot):
         return
     ws = DynamicsWorkspace(robot)
     ws.rnea(q, q, q), ws.gravity_torques(q), ws.mass_matrix(q), coriolis_torques(robot, q, q, ws)
@@ -79,7 +84,7 @@ def _warm_rigid_body_batches(robot, q, Q):
     """If every link has inertia, the batches of RNEA, g, M and C."""
     from .dynamics import coriolis_matrix, gravity_torques, mass_matrix, rnea
 
-    if any(j.inertial is None for j in robot.joints):
+    if not _has_inertia(robot):
         return
     rnea(robot, Q, Q, Q, wrench=np.zeros(6)), gravity_torques(robot, Q), mass_matrix(robot, Q), coriolis_matrix(robot, Q, Q)
 
